@@ -1,0 +1,24 @@
+"""`waypoint-vln` command line. Each command group lives in its own module and registers itself.
+
+Heavy imports (torch, trimesh, embree) happen inside the commands, so `--help` stays fast.
+"""
+
+from __future__ import annotations
+
+import typer
+
+from waypoint_vln.cli import bench, data, evaluate, robot, scene, train
+
+app = typer.Typer(
+    help="Waypoint agents for vision-and-language navigation in continuous environments.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+for _module in (scene, data, evaluate, robot, train, bench):
+    _module.register(app)
+
+
+def main() -> None:
+    app()

@@ -1,0 +1,69 @@
+"""`waypoint-vln bench NAME --json FILE`: run one benchmark suite and write its JSON result.
+
+Each suite is a module `waypoint_vln.bench.<name>` with `run(quick: bool) -> dict`; the dict is
+written as JSON (atomically) and printed as a table.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+from pathlib import Path
+
+import typer
+
+SUITES = ("sim", "data", "eval", "model", "train")
+
+
+def _run_suite(name: str, quick: bool) -> dict:
+    module = importlib.import_module(f"waypoint_vln.bench.{name}")
+    return module.run(quick=quick)
+
+
+def _print(name: str, result: dict) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"bench {name}")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, value in result.items():
+        table.add_row(key, f"{value:.4g}" if isinstance(value, float) else json.dumps(value))
+    Console().print(table)
+
+
+def register(app: typer.Typer) -> None:
+    bench_app = typer.Typer(help="Benchmarks with JSON output (docs/benchmarks.md defines every number).", no_args_is_help=True)
+
+    def make_command(name: str):
+        def command(
+            json_path: Path = typer.Option(None, "--json", help="Write the result to this JSON file."),
+            quick: bool = typer.Option(False, help="Fewer repetitions (a smoke run, not a measurement)."),
+        ) -> None:
+            from waypoint_vln.fileio import write_json
+
+            result = _run_suite(name, quick)
+            _print(name, result)
+            if json_path is not None:
+                write_json(json_path, result, indent=2)
+
+        command.__doc__ = f"Run the `{name}` benchmark suite."
+        return command
+
+    for suite in SUITES:
+        bench_app.command(suite)(make_command(suite))
+
+    @bench_app.command("all")
+    def bench_all(
+        json_dir: Path = typer.Option(Path("bench_results"), help="Directory for <suite>.json files."),
+        quick: bool = typer.Option(False, help="Fewer repetitions."),
+    ) -> None:
+        """Run every benchmark suite, one JSON file per suite."""
+        from waypoint_vln.fileio import write_json
+
+        for suite in SUITES:
+            result = _run_suite(suite, quick)
+            _print(suite, result)
+            write_json(json_dir / f"{suite}.json", result, indent=2)
+
+    app.add_typer(bench_app, name="bench")

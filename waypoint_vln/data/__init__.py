@@ -1,0 +1,1 @@
+"""data layer (see DESIGN.md section 5)."""

@@ -1,0 +1,1 @@
+"""env layer (see DESIGN.md section 5)."""
