@@ -1,0 +1,90 @@
+"""Motion model times, EET by hand, profile files and least-squares fitting (seconds)."""
+
+from collections import namedtuple
+
+import numpy as np
+import pytest
+
+from waypoint_vln.eval.motion_model import (
+    MotionModel,
+    MotionModelError,
+    builtin_profiles,
+    execution_time,
+    fit,
+    merged_commands,
+    read_timings_csv,
+)
+
+Command = namedtuple("Command", "kind amount")
+LOCOBOT = MotionModel.load("locobot-movebase")
+
+
+def rot(phi):
+    return 0.000358 * phi**2 + 0.108 * phi + 2.23
+
+
+def tra(x):
+    return 4.2 * x + 0.362
+
+
+def test_locobot_profile_values():
+    assert "locobot-movebase" in builtin_profiles()
+    assert LOCOBOT.rotation_time(90.0) == pytest.approx(rot(90.0))
+    assert LOCOBOT.rotation_time(-90.0) == pytest.approx(rot(90.0))
+    assert LOCOBOT.translation_time(1.5) == pytest.approx(tra(1.5))
+    assert LOCOBOT.rotation_time(0.0) == 0.0 and LOCOBOT.translation_time(0.0) == 0.0
+    np.testing.assert_allclose(LOCOBOT.rotation_time(np.array([0.0, 15.0])), [0.0, rot(15.0)])
+
+
+def test_eet_by_hand_for_three_waypoints_continuous_navigator():
+    commands = [Command("rotate", 30.0), Command("translate", 2.0),
+                Command("rotate", -45.0), Command("translate", 1.5),
+                Command("rotate", 0.0), Command("translate", 1.0)]
+    expected = rot(30) + tra(2.0) + rot(45) + tra(1.5) + tra(1.0)
+    assert execution_time(commands, LOCOBOT, merge_turns=False) == pytest.approx(expected)
+
+
+def test_discrete_actions_merge_same_direction_turns():
+    commands = [Command("rotate", 15.0), Command("rotate", 15.0), Command("translate", 0.25),
+                Command("rotate", -15.0), Command("rotate", 15.0), Command("translate", 0.25),
+                Command("translate", 0.0), Command("rotate", -15.0), Command("translate", 0.0),
+                Command("rotate", -15.0)]
+    assert merged_commands(commands, merge_turns=True) == [
+        ("rotate", 30.0), ("translate", 0.25), ("rotate", -15.0), ("rotate", 15.0),
+        ("translate", 0.25), ("rotate", -30.0)]
+    expected = rot(30) + tra(0.25) + rot(15) + rot(15) + tra(0.25) + rot(30)
+    assert execution_time(commands, LOCOBOT, merge_turns=True) == pytest.approx(expected)
+    assert execution_time(commands, LOCOBOT, merge_turns=False) == pytest.approx(6 * rot(15) + 2 * tra(0.25))
+
+
+def test_fit_recovers_the_paper_coefficients_and_reports_residuals(tmp_path):
+    rows = [("rotate", a, rot(a)) for a in (15, 30, 60, 90, 180)]
+    rows += [("translate", x, tra(x)) for x in (0.25, 1.0, 2.5)]
+    result = fit(rows, name="robot")
+    assert result.model.rotate_quadratic == pytest.approx(0.000358, rel=1e-6)
+    assert result.model.rotate_linear == pytest.approx(0.108, rel=1e-6)
+    assert result.model.translate_constant == pytest.approx(0.362, rel=1e-6)
+    assert np.abs(result.rotation_residuals).max() < 1e-9 and len(result.translation_residuals) == 3
+    noisy = fit([(c, a, s + (0.1 if i % 2 else -0.1)) for i, (c, a, s) in enumerate(rows)])
+    assert np.abs(noisy.rotation_residuals).max() > 0.01
+    path = result.model.save(tmp_path / "robot.yaml", comment=result.summary())
+    assert MotionModel.load(path) == result.model
+
+
+def test_fit_and_profile_errors(tmp_path):
+    with pytest.raises(MotionModelError, match="3 distinct rotation angles"):
+        fit([("rotate", 10, 3.0), ("translate", 1, 4.0), ("translate", 2, 8.0)])
+    with pytest.raises(MotionModelError, match="row 1"):
+        fit([("jump", 1, 1.0)])
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("rotation: {quadratic: 1}\n")
+    with pytest.raises(MotionModelError, match="bad.yaml"):
+        MotionModel.load(bad)
+    with pytest.raises(MotionModelError, match="built-in"):
+        MotionModel.load("no-such-robot")
+    csv_path = tmp_path / "t.csv"
+    csv_path.write_text("command,amount,seconds\nrotate,90,14.8\ntranslate,1,4.5\n")
+    assert read_timings_csv(csv_path) == [("rotate", 90.0, 14.8), ("translate", 1.0, 4.5)]
+    csv_path.write_text("cmd,amount\nrotate,90\n")
+    with pytest.raises(MotionModelError, match="missing CSV columns"):
+        read_timings_csv(csv_path)

@@ -1,0 +1,243 @@
+"""Robot motion models: how long a point-turn robot takes to rotate and to translate.
+
+rotation_time(phi) = quadratic * phi^2 + linear * phi + constant   (phi = |angle| in degrees, s)
+translation_time(x) = linear * x + constant                        (x = |distance| in metres, s)
+A command of zero angle or zero distance (below `ZERO_TOLERANCE`) costs nothing.
+
+Profiles are YAML files (`waypoint_vln/resources/robots/<name>.yaml` for the built-in ones, e.g.
+`locobot-movebase`); `fit` estimates a profile from measured timings by least squares.
+The execution-time rule (EET) used by the evaluator is `execution_time` (docs/metrics.md).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import json
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from waypoint_vln.fileio import DataFileError, atomic_write_text
+
+ZERO_TOLERANCE = 1e-6
+"""Angles (degrees) and distances (metres) at or below this are no motion and cost 0 s."""
+
+DEFAULT_PROFILE = "locobot-movebase"
+PROFILE_DIR = Path(__file__).resolve().parents[1] / "resources" / "robots"
+
+
+class MotionModelError(ValueError):
+    """A robot profile or timing file is invalid; the message names the file and the fix."""
+
+
+@dataclasses.dataclass(frozen=True)
+class MotionModel:
+    """Quadratic rotation and linear translation time model of a point-turn robot (seconds)."""
+
+    name: str
+    rotate_quadratic: float
+    """s / deg^2"""
+    rotate_linear: float
+    """s / deg"""
+    rotate_constant: float
+    """s per rotation command"""
+    translate_linear: float
+    """s / m"""
+    translate_constant: float
+    """s per translation command"""
+    description: str = ""
+
+    def rotation_time(self, angle_deg: float | np.ndarray) -> float | np.ndarray:
+        """Seconds to turn by `angle_deg` degrees (sign ignored); 0 for a zero angle. Vectorised."""
+        phi = np.abs(np.asarray(angle_deg, dtype=np.float64))
+        t = (self.rotate_quadratic * phi + self.rotate_linear) * phi + self.rotate_constant
+        t = np.where(phi > ZERO_TOLERANCE, t, 0.0)
+        return float(t) if t.ndim == 0 else t
+
+    def translation_time(self, distance_m: float | np.ndarray) -> float | np.ndarray:
+        """Seconds to move `distance_m` metres straight (sign ignored); 0 for zero. Vectorised."""
+        x = np.abs(np.asarray(distance_m, dtype=np.float64))
+        t = np.where(x > ZERO_TOLERANCE, self.translate_linear * x + self.translate_constant, 0.0)
+        return float(t) if t.ndim == 0 else t
+
+    def command_time(self, kind: str, amount: float) -> float:
+        """Seconds for one motion command: kind "rotate" (degrees) or "translate" (metres)."""
+        if kind == "rotate":
+            return self.rotation_time(amount)
+        if kind == "translate":
+            return self.translation_time(amount)
+        raise ValueError(f"motion command kind {kind!r}: expected 'rotate' or 'translate'")
+
+    @property
+    def fingerprint(self) -> str:
+        """Short hash of the coefficients (cache key: the same numbers give the same key)."""
+        numbers = [self.rotate_quadratic, self.rotate_linear, self.rotate_constant,
+                   self.translate_linear, self.translate_constant]
+        return hashlib.sha1(json.dumps(numbers).encode()).hexdigest()[:12]
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "description": self.description,
+            "rotation": {"quadratic": self.rotate_quadratic, "linear": self.rotate_linear,
+                         "constant": self.rotate_constant},
+            "translation": {"linear": self.translate_linear, "constant": self.translate_constant},
+        }
+
+    def save(self, path: str | Path, comment: str = "") -> Path:
+        """Write this profile as YAML (atomic); `comment` lines go on top as `#` comments."""
+        header = "".join(f"# {line}\n" for line in comment.splitlines())
+        return atomic_write_text(path, header + yaml.safe_dump(self.to_dict(), sort_keys=False))
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "<dict>") -> MotionModel:
+        try:
+            rotation, translation = data["rotation"], data["translation"]
+            model = cls(
+                name=str(data.get("name", Path(source).stem)),
+                rotate_quadratic=float(rotation["quadratic"]),
+                rotate_linear=float(rotation["linear"]),
+                rotate_constant=float(rotation["constant"]),
+                translate_linear=float(translation["linear"]),
+                translate_constant=float(translation["constant"]),
+                description=str(data.get("description", "")),
+            )
+        except (KeyError, TypeError, ValueError) as e:
+            raise MotionModelError(
+                f"{source}: robot profile needs rotation.{{quadratic,linear,constant}} and "
+                f"translation.{{linear,constant}} numbers ({type(e).__name__}: {e})"
+            ) from e
+        numbers = dataclasses.astuple(model)[1:6]
+        if not all(np.isfinite(numbers)):
+            raise MotionModelError(f"{source}: robot profile coefficients must be finite, got {numbers}")
+        return model
+
+    @classmethod
+    def load(cls, name_or_path: str | Path = DEFAULT_PROFILE) -> MotionModel:
+        """A built-in profile by name (e.g. "locobot-movebase") or a YAML profile file."""
+        path = Path(name_or_path)
+        if path.suffix in (".yaml", ".yml") or path.exists():
+            if not path.exists():
+                raise MotionModelError(f"{path}: robot profile not found")
+            text, source = path.read_text(), str(path)
+        else:
+            resource = PROFILE_DIR / f"{name_or_path}.yaml"
+            if not resource.is_file():
+                raise MotionModelError(
+                    f"robot profile {name_or_path!r}: not a file and not a built-in profile "
+                    f"(built-in: {', '.join(builtin_profiles())})"
+                )
+            text, source = resource.read_text(), f"built-in:{name_or_path}"
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as e:
+            raise MotionModelError(f"{source}: not valid YAML ({e})") from e
+        if not isinstance(data, dict):
+            raise MotionModelError(f"{source}: expected a YAML mapping with rotation and translation")
+        return cls.from_dict(data, source)
+
+
+def builtin_profiles() -> list[str]:
+    """Names of the profiles shipped in waypoint_vln/resources/robots/."""
+    return sorted(p.stem for p in PROFILE_DIR.glob("*.yaml"))
+
+
+def merged_commands(commands: Iterable, merge_turns: bool) -> list[tuple[str, float]]:
+    """(kind, amount) per executed command; with `merge_turns`, consecutive rotations with the
+    same sign become one rotation (their angles summed). Zero commands are dropped first, so a
+    zero-length translation between two same-direction turns does not separate them."""
+    out: list[tuple[str, float]] = []
+    for command in commands:
+        kind, amount = command.kind, float(command.amount)
+        if abs(amount) <= ZERO_TOLERANCE:
+            continue
+        if (merge_turns and kind == "rotate" and out and out[-1][0] == "rotate"
+                and np.sign(out[-1][1]) == np.sign(amount)):
+            out[-1] = ("rotate", out[-1][1] + amount)
+        else:
+            out.append((kind, amount))
+    return out
+
+
+def execution_time(commands: Iterable, model: MotionModel, merge_turns: bool) -> float:
+    """EET in seconds: the sum of `model` times over the executed motion commands.
+
+    `commands` are `env.records.MotionCommand`s (kind "rotate" in signed degrees or "translate"
+    in metres travelled). The continuous navigator records one rotation and one translation per
+    waypoint (merge_turns=False); the discrete navigator and low-level agents record one command
+    per action, and consecutive same-direction turns are merged into one rotation (merge_turns=True).
+    """
+    return float(sum(model.command_time(kind, amount) for kind, amount in merged_commands(commands, merge_turns)))
+
+
+@dataclasses.dataclass(frozen=True)
+class FitResult:
+    """A fitted profile and its residuals (measured - predicted, seconds) per input row."""
+
+    model: MotionModel
+    rotation_residuals: np.ndarray
+    translation_residuals: np.ndarray
+
+    def summary(self) -> str:
+        def rms(r: np.ndarray) -> float:
+            return float(np.sqrt(np.mean(r**2))) if len(r) else float("nan")
+
+        return (f"rotation: {len(self.rotation_residuals)} rows, RMS residual {rms(self.rotation_residuals):.4f} s, "
+                f"max |residual| {np.abs(self.rotation_residuals).max():.4f} s\n"
+                f"translation: {len(self.translation_residuals)} rows, RMS residual "
+                f"{rms(self.translation_residuals):.4f} s, max |residual| {np.abs(self.translation_residuals).max():.4f} s")
+
+
+def fit(rows: Sequence[tuple[str, float, float]], name: str = "fitted", source: str = "<rows>") -> FitResult:
+    """Least-squares fit of a quadratic rotation and a linear translation model.
+
+    rows: (command, amount, seconds) with command "rotate" (amount = angle in degrees, sign
+    ignored) or "translate" (amount = metres). Needs >= 3 distinct rotation angles and >= 2
+    distinct distances, all non-zero.
+    """
+    rotations, translations = [], []
+    for index, (command, amount, seconds) in enumerate(rows):
+        if command not in ("rotate", "translate"):
+            raise MotionModelError(f"{source}: row {index + 1}: command {command!r} must be 'rotate' or 'translate'")
+        if not (np.isfinite(amount) and np.isfinite(seconds)) or abs(amount) <= ZERO_TOLERANCE:
+            raise MotionModelError(f"{source}: row {index + 1}: amount must be non-zero and finite, seconds finite")
+        (rotations if command == "rotate" else translations).append((abs(amount), seconds))
+    rot, tra = np.array(rotations).reshape(-1, 2), np.array(translations).reshape(-1, 2)
+    if len(np.unique(rot[:, 0])) < 3 or len(np.unique(tra[:, 0])) < 2:
+        raise MotionModelError(
+            f"{source}: need at least 3 distinct rotation angles and 2 distinct translation distances "
+            f"(got {len(np.unique(rot[:, 0]))} and {len(np.unique(tra[:, 0]))})"
+        )
+    rot_design = np.stack([rot[:, 0] ** 2, rot[:, 0], np.ones(len(rot))], axis=1)
+    tra_design = np.stack([tra[:, 0], np.ones(len(tra))], axis=1)
+    (a2, a1, a0), *_ = np.linalg.lstsq(rot_design, rot[:, 1], rcond=None)
+    (b1, b0), *_ = np.linalg.lstsq(tra_design, tra[:, 1], rcond=None)
+    model = MotionModel(name, float(a2), float(a1), float(a0), float(b1), float(b0),
+                        description=f"least-squares fit of {source}")
+    return FitResult(model, rot[:, 1] - rot_design @ [a2, a1, a0], tra[:, 1] - tra_design @ [b1, b0])
+
+
+def read_timings_csv(path: str | Path) -> list[tuple[str, float, float]]:
+    """Rows of a CSV with header `command,amount,seconds` (command: rotate | translate)."""
+    path = Path(path)
+    if not path.exists():
+        raise MotionModelError(f"{path}: timings file not found")
+    rows = []
+    try:
+        with path.open(newline="") as f:
+            reader = csv.DictReader(f)
+            missing = {"command", "amount", "seconds"} - set(reader.fieldnames or [])
+            if missing:
+                raise MotionModelError(f"{path}: missing CSV columns {sorted(missing)}; expected header command,amount,seconds")
+            for line, row in enumerate(reader, start=2):
+                try:
+                    rows.append((row["command"].strip(), float(row["amount"]), float(row["seconds"])))
+                except (TypeError, ValueError) as e:
+                    raise MotionModelError(f"{path}: line {line}: amount and seconds must be numbers ({e})") from e
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise DataFileError(f"{path}: cannot read as CSV ({e})") from e
+    return rows

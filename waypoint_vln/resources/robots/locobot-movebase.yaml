@@ -1,0 +1,12 @@
+# LoCoBot with the ROS MoveBase controller: fits from Krantz et al. (ICCV 2021), section 5.
+# rotation seconds = quadratic * phi^2 + linear * phi + constant, phi = |turn angle| in degrees
+# translation seconds = linear * x + constant, x = distance travelled in metres
+name: locobot-movebase
+description: LoCoBot MoveBase point-turn motion model (Krantz et al. 2021)
+rotation:
+  quadratic: 0.000358
+  linear: 0.108
+  constant: 2.23
+translation:
+  linear: 4.2
+  constant: 0.362
