@@ -1,0 +1,380 @@
+"""VLN-CE episodes: dataclasses, `{split}.json.gz` / `{split}_gt.json.gz` read / write / validate.
+
+File layout (VLN-CE R2R v1-3): `data_dir/{split}/{split}.json.gz` holds
+`{"episodes": [...], "instruction_vocab": {...}}`; `data_dir/{split}/{split}_gt.json.gz` holds
+`{str(episode_id): {"locations", "actions", "forward_steps"}}` (absent for the real train / test
+splits); scenes live at `data_dir/scenes/<scene_id>`. Positions are [x, y, z] metres (y up),
+rotations quaternions [x, y, z, w]. Reading then writing a file reproduces the same JSON value
+(test episodes have no `goals`, `info` or `reference_path` keys, and none are written for them).
+
+Errors are `EpisodeFormatError`s that name the file, the episode id and the field.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from waypoint_vln.data.vocab import MAX_INSTRUCTION_TOKENS, Vocab, VocabError
+from waypoint_vln.fileio import DataFileError, read_json, write_json
+
+TEST_SPLIT = "test"
+"""The split whose episodes carry no goals (VLN-CE's leaderboard split)."""
+QUATERNION_TOLERANCE = 1e-3
+"""Allowed | |q| - 1 | of `start_rotation`."""
+ACTIONS = {0: "STOP", 1: "MOVE_FORWARD", 2: "TURN_LEFT", 3: "TURN_RIGHT"}
+
+
+class EpisodeFormatError(DataFileError):
+    """A split file violates the VLN-CE format; names the file, the episode id and the field."""
+
+    def __init__(self, file: str | Path, episode_id: Any, field_name: str, problem: str) -> None:
+        self.file, self.episode_id, self.field, self.problem = str(file), episode_id, field_name, problem
+        where = f"episode {episode_id}" if episode_id is not None else "file"
+        super().__init__(f"{file}: {where}: field {field_name!r}: {problem}")
+
+
+@dataclass
+class Goal:
+    position: list[float]
+    """[x, y, z] metres."""
+    radius: float = 3.0
+    """Success radius in metres."""
+
+
+@dataclass
+class Instruction:
+    instruction_text: str
+    instruction_tokens: list[int]
+    """Vocabulary ids of the text, padded with 0 to 200."""
+
+
+@dataclass
+class Episode:
+    """One VLN-CE episode (fields mirror the JSON keys)."""
+
+    episode_id: int
+    trajectory_id: int
+    scene_id: str
+    """Path of the scene below `data_dir/scenes/`, e.g. `mp3d/<scan>/<scan>.glb`."""
+    start_position: list[float]
+    start_rotation: list[float]
+    """Quaternion [x, y, z, w]."""
+    instruction: Instruction
+    goals: list[Goal] = field(default_factory=list)
+    """Empty on the test split."""
+    reference_path: list[list[float]] = field(default_factory=list)
+    """Points along the expert path, start first, goal last (empty on test)."""
+    info: dict = field(default_factory=dict)
+    """`geodesic_distance` (metres, start to goal) outside test."""
+
+    @property
+    def goal_position(self) -> np.ndarray | None:
+        """float64[3] position of the first goal, None on test episodes."""
+        return np.asarray(self.goals[0].position, dtype=np.float64) if self.goals else None
+
+    @property
+    def start_heading(self) -> float:
+        """Heading in radians in (-pi, pi] of `start_rotation` (rotation about +y, CCW positive)."""
+        _, y, _, w = self.start_rotation
+        return math.remainder(2.0 * math.atan2(y, w), 2.0 * math.pi)
+
+    def to_json(self) -> dict:
+        """The VLN-CE JSON object (key order of the real files)."""
+        out: dict[str, Any] = {
+            "episode_id": self.episode_id,
+            "trajectory_id": self.trajectory_id,
+            "scene_id": self.scene_id,
+            "start_position": list(self.start_position),
+            "start_rotation": list(self.start_rotation),
+        }
+        if self.info:
+            out["info"] = dict(self.info)
+        if self.goals:
+            out["goals"] = [{"position": list(g.position), "radius": g.radius} for g in self.goals]
+        out["instruction"] = {
+            "instruction_text": self.instruction.instruction_text,
+            "instruction_tokens": list(self.instruction.instruction_tokens),
+        }
+        if self.reference_path:
+            out["reference_path"] = [list(p) for p in self.reference_path]
+        return out
+
+
+@dataclass
+class GroundTruth:
+    """Dense expert trajectory of one episode (`{split}_gt.json.gz`)."""
+
+    locations: list[list[float]]
+    """[x, y, z] at the start and after every MOVE_FORWARD (0.25 m apart)."""
+    actions: list[int]
+    """Low-level actions (0 STOP, 1 MOVE_FORWARD 0.25 m, 2 TURN_LEFT 15 deg, 3 TURN_RIGHT), ending in STOP."""
+    forward_steps: int
+    """Number of MOVE_FORWARD actions."""
+
+    def to_json(self) -> dict:
+        return {"locations": [list(p) for p in self.locations], "actions": list(self.actions), "forward_steps": self.forward_steps}
+
+
+@dataclass
+class Split:
+    """A loaded split: its episodes, vocabulary, ground truth (may be empty) and scene directory."""
+
+    name: str
+    episodes: list[Episode]
+    vocab: Vocab
+    ground_truth: dict[str, GroundTruth]
+    scenes_dir: Path
+
+
+# ---------------------------------------------------------------- parsing
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _vector(file, eid, name: str, value: Any, size: int) -> list[float]:
+    if not isinstance(value, list) or len(value) != size or not all(_is_number(v) for v in value):
+        raise EpisodeFormatError(file, eid, name, f"expected a list of {size} finite numbers, got {_short(value)}")
+    return value
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _typed(file, eid, obj: dict, key: str, kind: type | tuple, label: str) -> Any:
+    if key not in obj:
+        raise EpisodeFormatError(file, eid, key, "missing key")
+    value = obj[key]
+    if not isinstance(value, kind) or isinstance(value, bool):
+        raise EpisodeFormatError(file, eid, key, f"expected {label}, got {type(value).__name__} {_short(value)}")
+    return value
+
+
+def episode_from_json(obj: Any, file: str | Path = "<episode>") -> Episode:
+    """Parse one episode object; `EpisodeFormatError` on missing keys or wrong types."""
+    if not isinstance(obj, dict):
+        raise EpisodeFormatError(file, None, "episodes[]", f"expected an object, got {type(obj).__name__}")
+    eid = obj.get("episode_id")
+    eid = _typed(file, eid, obj, "episode_id", int, "an integer")
+    trajectory_id = _typed(file, eid, obj, "trajectory_id", int, "an integer")
+    scene_id = _typed(file, eid, obj, "scene_id", str, "a string")
+    start_position = _vector(file, eid, "start_position", _typed(file, eid, obj, "start_position", list, "a list"), 3)
+    start_rotation = _vector(file, eid, "start_rotation", _typed(file, eid, obj, "start_rotation", list, "a list"), 4)
+    inst = _typed(file, eid, obj, "instruction", dict, "an object")
+    text = _typed(file, eid, inst, "instruction_text", str, "a string")
+    tokens = _typed(file, eid, inst, "instruction_tokens", list, "a list of integers")
+    if not all(isinstance(t, int) and not isinstance(t, bool) for t in tokens):
+        raise EpisodeFormatError(file, eid, "instruction_tokens", "expected a list of integers")
+    goals = []
+    for i, goal in enumerate(_typed(file, eid, obj, "goals", list, "a list") if "goals" in obj else []):
+        if not isinstance(goal, dict):
+            raise EpisodeFormatError(file, eid, f"goals[{i}]", "expected an object")
+        position = _vector(file, eid, f"goals[{i}].position", goal.get("position"), 3)
+        if "radius" in goal and not _is_number(goal["radius"]):
+            raise EpisodeFormatError(file, eid, f"goals[{i}].radius", f"expected a number, got {_short(goal['radius'])}")
+        goals.append(Goal(position, goal.get("radius", 3.0)))
+    path = _typed(file, eid, obj, "reference_path", list, "a list") if "reference_path" in obj else []
+    for i, point in enumerate(path):
+        _vector(file, eid, f"reference_path[{i}]", point, 3)
+    info = _typed(file, eid, obj, "info", dict, "an object") if "info" in obj else {}
+    if "geodesic_distance" in info and not _is_number(info["geodesic_distance"]):
+        raise EpisodeFormatError(file, eid, "info.geodesic_distance", f"expected a number, got {_short(info['geodesic_distance'])}")
+    return Episode(
+        episode_id=eid,
+        trajectory_id=trajectory_id,
+        scene_id=scene_id,
+        start_position=start_position,
+        start_rotation=start_rotation,
+        instruction=Instruction(text, tokens),
+        goals=goals,
+        reference_path=path,
+        info=info,
+    )
+
+
+def read_episodes(path: str | Path, problems: list[EpisodeFormatError] | None = None) -> tuple[list[Episode], Vocab]:
+    """Episodes and vocabulary of a `{split}.json.gz`.
+
+    Raises the first `EpisodeFormatError`; when `problems` is a list, malformed episodes are
+    appended to it and skipped instead (file-level problems still raise).
+    """
+    path = Path(path)
+    obj = read_json(path)
+    if not isinstance(obj, dict):
+        raise EpisodeFormatError(path, None, "<root>", "expected an object with 'episodes' and 'instruction_vocab'")
+    for key in ("episodes", "instruction_vocab"):
+        if key not in obj:
+            raise EpisodeFormatError(path, None, key, "missing key")
+    if not isinstance(obj["episodes"], list):
+        raise EpisodeFormatError(path, None, "episodes", "expected a list")
+    try:
+        vocab = Vocab.from_json(obj["instruction_vocab"], source=f"{path}: instruction_vocab")
+    except VocabError as e:
+        raise EpisodeFormatError(path, None, "instruction_vocab", str(e)) from e
+    episodes = []
+    for raw in obj["episodes"]:
+        try:
+            episodes.append(episode_from_json(raw, path))
+        except EpisodeFormatError as e:
+            if problems is None:
+                raise
+            problems.append(e)
+    return episodes, vocab
+
+
+def write_episodes(path: str | Path, episodes: list[Episode], vocab: Vocab) -> Path:
+    """Write a VLN-CE `{split}.json.gz` atomically."""
+    return write_json(path, {"episodes": [e.to_json() for e in episodes], "instruction_vocab": vocab.to_json()})
+
+
+def read_ground_truth(path: str | Path) -> dict[str, GroundTruth]:
+    """`{str(episode_id): GroundTruth}` of a `{split}_gt.json.gz`."""
+    path = Path(path)
+    obj = read_json(path)
+    if not isinstance(obj, dict):
+        raise EpisodeFormatError(path, None, "<root>", "expected an object keyed by episode id")
+    out = {}
+    for key, value in obj.items():
+        if not isinstance(value, dict):
+            raise EpisodeFormatError(path, key, "<entry>", "expected an object")
+        locations = _typed(path, key, value, "locations", list, "a list")
+        for i, p in enumerate(locations):
+            _vector(path, key, f"locations[{i}]", p, 3)
+        actions = _typed(path, key, value, "actions", list, "a list")
+        if not all(isinstance(a, int) and a in ACTIONS for a in actions):
+            raise EpisodeFormatError(path, key, "actions", f"expected action ids in {sorted(ACTIONS)}")
+        forward_steps = _typed(path, key, value, "forward_steps", int, "an integer")
+        out[key] = GroundTruth(locations, actions, forward_steps)
+    return out
+
+
+def write_ground_truth(path: str | Path, ground_truth: dict[str, GroundTruth]) -> Path:
+    return write_json(path, {str(k): v.to_json() for k, v in ground_truth.items()})
+
+
+# ---------------------------------------------------------------- validation
+
+NavigabilityCheck = Callable[[str, np.ndarray], bool]
+"""`(scene_id, position float[3]) -> bool`: True when the position is on the walkable area."""
+
+
+def validate(
+    episodes: list[Episode],
+    vocab: Vocab,
+    *,
+    file: str | Path,
+    split: str,
+    ground_truth: dict[str, GroundTruth] | None = None,
+    scenes_dir: str | Path | None = None,
+    is_navigable: NavigabilityCheck | None = None,
+) -> list[EpisodeFormatError]:
+    """Every semantic problem of parsed episodes (empty list: valid).
+
+    Checks: unique episode ids; unit quaternions; goals present (with a reference path and
+    `info.geodesic_distance`) outside the test split; 200 tokens within the vocabulary range;
+    scene files exist (when `scenes_dir` is given); starts and goals navigable (when
+    `is_navigable` is given); ground truth (when given) consistent with the episodes.
+    """
+    problems: list[EpisodeFormatError] = []
+    seen: set[int] = set()
+    scene_exists: dict[str, bool] = {}
+    for ep in episodes:
+        def bad(field_name: str, problem: str, ep: Episode = ep) -> None:
+            problems.append(EpisodeFormatError(file, ep.episode_id, field_name, problem))
+
+        if ep.episode_id in seen:
+            bad("episode_id", "duplicate episode id")
+        seen.add(ep.episode_id)
+        norm = math.sqrt(sum(q * q for q in ep.start_rotation))
+        if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+            bad("start_rotation", f"quaternion [x, y, z, w] has norm {norm:.4f}, expected 1")
+        if split != TEST_SPLIT:
+            if not ep.goals:
+                bad("goals", f"missing: only the {TEST_SPLIT!r} split may omit goals")
+            if not ep.reference_path:
+                bad("reference_path", f"missing: only the {TEST_SPLIT!r} split may omit it")
+            if "geodesic_distance" not in ep.info:
+                bad("info.geodesic_distance", f"missing: only the {TEST_SPLIT!r} split may omit it")
+        tokens = ep.instruction.instruction_tokens
+        if len(tokens) != MAX_INSTRUCTION_TOKENS:
+            bad("instruction_tokens", f"{len(tokens)} tokens, VLN-CE pads to {MAX_INSTRUCTION_TOKENS}")
+        out_of_range = sorted({t for t in tokens if not 0 <= t < len(vocab)})
+        if out_of_range:
+            bad("instruction_tokens", f"ids {out_of_range[:5]} outside the vocabulary range [0, {len(vocab)})")
+        if scenes_dir is not None:
+            if ep.scene_id not in scene_exists:
+                scene_exists[ep.scene_id] = (Path(scenes_dir) / ep.scene_id).is_file()
+            if not scene_exists[ep.scene_id]:
+                bad("scene_id", f"scene file {Path(scenes_dir) / ep.scene_id} not found")
+        if is_navigable is not None and scene_exists.get(ep.scene_id, True):
+            if not is_navigable(ep.scene_id, np.asarray(ep.start_position, dtype=np.float64)):
+                bad("start_position", f"{ep.start_position} is off the walkable area of {ep.scene_id}")
+            for i, goal in enumerate(ep.goals):
+                if not is_navigable(ep.scene_id, np.asarray(goal.position, dtype=np.float64)):
+                    bad(f"goals[{i}].position", f"{goal.position} is off the walkable area of {ep.scene_id}")
+    if ground_truth:
+        problems.extend(_validate_ground_truth(ground_truth, seen, file))
+    return problems
+
+
+def _validate_ground_truth(ground_truth: dict[str, GroundTruth], episode_ids: set[int], file) -> list[EpisodeFormatError]:
+    problems = []
+    known = {str(i) for i in episode_ids}
+    for key, gt in ground_truth.items():
+        if key not in known:
+            problems.append(EpisodeFormatError(file, key, "<gt entry>", "ground truth for an episode id the split lacks"))
+        if gt.forward_steps != gt.actions.count(1):
+            problems.append(EpisodeFormatError(file, key, "forward_steps", f"{gt.forward_steps} but {gt.actions.count(1)} MOVE_FORWARD actions"))
+        if len(gt.locations) != gt.forward_steps + 1:
+            problems.append(EpisodeFormatError(file, key, "locations", f"{len(gt.locations)} locations, expected forward_steps + 1 = {gt.forward_steps + 1}"))
+        if not gt.actions or gt.actions[-1] != 0:
+            problems.append(EpisodeFormatError(file, key, "actions", "must end with STOP (0)"))
+    return problems
+
+
+# ---------------------------------------------------------------- splits
+
+
+def split_paths(data_dir: str | Path, split: str) -> tuple[Path, Path]:
+    """(`{split}.json.gz`, `{split}_gt.json.gz`) paths of a split below `data_dir`."""
+    folder = Path(data_dir) / split
+    return folder / f"{split}.json.gz", folder / f"{split}_gt.json.gz"
+
+
+def load_split(data_dir: str | Path, split: str, check: bool = True) -> Split:
+    """Load `data_dir/{split}` (ground truth when present); with `check`, raise the first problem
+    `validate` finds (scene files are checked only when `data_dir/scenes` exists)."""
+    episodes_path, gt_path = split_paths(data_dir, split)
+    if not episodes_path.is_file():
+        raise FileNotFoundError(f"{episodes_path}: split file not found (expected data_dir/{split}/{split}.json.gz)")
+    episodes, vocab = read_episodes(episodes_path)
+    ground_truth = read_ground_truth(gt_path) if gt_path.is_file() else {}
+    scenes_dir = Path(data_dir) / "scenes"
+    if check:
+        problems = validate(
+            episodes, vocab, file=episodes_path, split=split, ground_truth=ground_truth,
+            scenes_dir=scenes_dir if scenes_dir.is_dir() else None,
+        )
+        if problems:
+            more = f" (and {len(problems) - 1} more; run `waypoint-vln data check {episodes_path}`)" if len(problems) > 1 else ""
+            raise EpisodeFormatError(problems[0].file, problems[0].episode_id, problems[0].field, problems[0].problem + more)
+    return Split(split, episodes, vocab, ground_truth, scenes_dir)
+
+
+def write_split(data_dir: str | Path, split: str, episodes: list[Episode], vocab: Vocab,
+                ground_truth: dict[str, GroundTruth] | None = None) -> tuple[Path, Path | None]:
+    """Write `data_dir/{split}/{split}.json.gz` (+ `_gt.json.gz` when ground truth is given)."""
+    episodes_path, gt_path = split_paths(data_dir, split)
+    write_episodes(episodes_path, episodes, vocab)
+    if ground_truth is None:
+        return episodes_path, None
+    return episodes_path, write_ground_truth(gt_path, ground_truth)
