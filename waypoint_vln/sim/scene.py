@@ -107,8 +107,30 @@ class SceneObject:
 
 
 @dataclass
+class Door:
+    """A doorway between rooms `room_ids` (a, b): opening `width` metres wide centred at world
+    `center` float[3] (on the floor); `normal` float[2] is the unit (x, z) direction from a to b."""
+
+    id: int
+    room_ids: tuple[int, int]
+    center: np.ndarray
+    width: float
+    normal: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.room_ids = (int(self.room_ids[0]), int(self.room_ids[1]))
+        self.center = np.asarray(self.center, dtype=np.float64).reshape(3)
+        self.normal = np.asarray(self.normal, dtype=np.float64).reshape(2)
+
+    def to_json(self) -> dict:
+        return {"id": self.id, "room_ids": list(self.room_ids), "center": self.center.tolist(),
+                "width": self.width, "normal": self.normal.tolist()}
+
+
+@dataclass
 class Scene:
-    """A navigable world: `mesh` (trimesh.Trimesh, y-up world metres) plus its annotations.
+    """A navigable world: `mesh` (trimesh.Trimesh, y-up world metres) plus its annotations
+    (`rooms`, `objects`, `doors`; all empty for a plain mesh).
 
     `face_colors` uint8[F, 3]; `textures` list of uint8[H, W, 3] images; `face_texture` int32[F]
     (-1 = untextured); `face_uv` float32[F, 3, 2]. Both texture arrays are None for untextured
@@ -120,6 +142,7 @@ class Scene:
     face_colors: np.ndarray | None = None
     rooms: list[Room] = field(default_factory=list)
     objects: list[SceneObject] = field(default_factory=list)
+    doors: list[Door] = field(default_factory=list)
     textures: list[np.ndarray] = field(default_factory=list)
     face_uv: np.ndarray | None = None
     face_texture: np.ndarray | None = None
@@ -181,7 +204,8 @@ class Scene:
         sidecar = {"format": SIDECAR_FORMAT, "version": SIDECAR_VERSION, "name": self.name,
                    "ceiling_height": self.ceiling_height,
                    "rooms": [r.to_json() for r in self.rooms],
-                   "objects": [o.to_json() for o in self.objects]}
+                   "objects": [o.to_json() for o in self.objects],
+                   "doors": [d.to_json() for d in self.doors]}
         atomic_write_text(path.with_suffix(".json"), json.dumps(sidecar, indent=1))
         return path
 
@@ -365,6 +389,9 @@ def _apply_sidecar(scene: Scene, meta: dict, path: Path) -> None:
                                      color=str(o["color"]), room_id=int(o["room_id"]),
                                      bbox_min=o["bbox_min"], bbox_max=o["bbox_max"])
                          for o in meta["objects"]]
+        scene.doors = [Door(id=int(d["id"]), room_ids=d["room_ids"], center=d["center"],
+                            width=float(d["width"]), normal=d["normal"])
+                       for d in meta.get("doors", [])]
     except (KeyError, TypeError, ValueError) as e:
         raise SceneError(f"{path}: bad room or object entry ({type(e).__name__}: {e})") from e
     height = meta.get("ceiling_height")
