@@ -1,0 +1,145 @@
+"""Agent pose and collision-aware motion on a `WalkableGrid`.
+
+Conventions (docs/contracts.md): y up, metres; heading h in radians, counter-clockwise about +y
+(positive = turn left); forward (-sin h, 0, -cos h); quaternion [x, y, z, w] =
+[0, sin(h/2), 0, cos(h/2)]. Motion rules (sub-steps, sliding): docs/navigation.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from waypoint_vln.sim.navmesh import WalkableGrid
+
+#: Sub-step length as a fraction of the grid cell (<= 1/2, so no cell is skipped).
+SUBSTEP_CELLS = 0.5
+
+
+@dataclass(frozen=True, eq=False)
+class AgentState:
+    """Pose: `position` float64[3] world metres (y = floor height), `heading` radians in (-pi, pi]."""
+
+    position: np.ndarray
+    heading: float
+
+    def __post_init__(self) -> None:
+        position = np.array(self.position, dtype=np.float64).reshape(3)
+        position.setflags(write=False)
+        object.__setattr__(self, "position", position)
+        object.__setattr__(self, "heading", wrap_angle(float(self.heading)))
+
+    @property
+    def rotation(self) -> list[float]:
+        """The heading as a VLN-CE quaternion [x, y, z, w]."""
+        return heading_to_quaternion(self.heading)
+
+
+def wrap_angle(angle: float) -> float:
+    """`angle` (radians) wrapped to (-pi, pi]."""
+    wrapped = math.remainder(angle, 2 * math.pi)
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+def forward_vector(heading: float) -> np.ndarray:
+    """Unit vector float64[3] the agent faces at `heading` radians: (-sin h, 0, -cos h)."""
+    return np.array([-math.sin(heading), 0.0, -math.cos(heading)])
+
+
+def heading_to_quaternion(heading: float) -> list[float]:
+    """[x, y, z, w] rotation about +y by `heading` radians."""
+    return [0.0, math.sin(heading / 2), 0.0, math.cos(heading / 2)]
+
+
+def quaternion_to_heading(quaternion) -> float:
+    """Heading (radians, (-pi, pi]) of the forward vector -z rotated by quaternion [x, y, z, w].
+
+    Any rotation is accepted (tilt is ignored); raises ValueError for a malformed quaternion.
+    """
+    q = np.asarray(quaternion, dtype=np.float64)
+    norm = float(np.linalg.norm(q)) if q.shape == (4,) else 0.0
+    if not (math.isfinite(norm) and norm > 1e-9):
+        raise ValueError(f"quaternion must be 4 finite numbers [x, y, z, w] with non-zero norm, got {quaternion!r}")
+    x, y, z, w = q / norm
+    # Rotated -z axis = -(third column of the rotation matrix).
+    fx = -2 * (x * z + w * y)
+    fz = -(1 - 2 * (x * x + y * y))
+    if math.hypot(fx, fz) < 1e-9:
+        raise ValueError(f"quaternion {quaternion!r} points the agent straight up or down: no heading")
+    return wrap_angle(math.atan2(-fx, -fz))
+
+
+def turn(state: AgentState, angle: float) -> AgentState:
+    """The state rotated in place by `angle` radians (positive = counter-clockwise = left)."""
+    return AgentState(state.position, state.heading + angle)
+
+
+def move_forward(grid: WalkableGrid, state: AgentState, distance: float,
+                 allow_sliding: bool) -> tuple[AgentState, bool]:
+    """Move `distance` metres along the heading (negative = backwards); returns (state, collided).
+
+    The agent advances in sub-steps of at most cell / 2. Without sliding it stops at the last
+    walkable sub-step before the first blocked one. With sliding each blocked sub-step is
+    replaced by its component along the obstacle boundary (the step minus its part into the
+    wall, else its x or z component alone), so the agent glides along walls. `collided` is True
+    when any sub-step was blocked. A start off the walkable area is snapped first. The result is
+    always on the walkable area; y follows the floor.
+    """
+    if not math.isfinite(distance):
+        raise ValueError(f"distance must be finite metres, got {distance}")
+    position = np.array(state.position, dtype=np.float64)
+    if not grid.is_navigable(position):
+        position = grid.snap_point(position)
+    count = max(1, int(math.ceil(abs(distance) / (grid.cell * SUBSTEP_CELLS))))
+    step = forward_vector(state.heading) * (distance / count)
+    path = position + np.arange(1, count + 1)[:, None] * step
+    free = grid.is_navigable(path)
+    blocked = int(np.argmin(free)) if not free.all() else count
+    if blocked > 0:
+        position = path[blocked - 1].copy()
+    collided = blocked < count
+    if collided and allow_sliding:
+        position = _slide_remaining(grid, position, step, count - blocked)
+    rows, cols = grid.world_to_cell(position)
+    position[1] = grid.floor_y[rows, cols]
+    return AgentState(position, state.heading), collided
+
+
+def _slide_remaining(grid: WalkableGrid, position: np.ndarray, step: np.ndarray, steps: int) -> np.ndarray:
+    """Take `steps` sub-steps of `step` from `position`, sliding each blocked one along the wall."""
+    walkable, normals = grid.walkable, grid.boundary_normals
+    rows, cols = walkable.shape
+    ox, oz, inv = grid.origin[0], grid.origin[1], 1.0 / grid.cell
+    x, z = float(position[0]), float(position[2])
+    sx, sz = float(step[0]), float(step[2])
+
+    def cell(px: float, pz: float) -> tuple[int, int] | None:
+        r, c = math.floor((pz - oz) * inv + 0.5), math.floor((px - ox) * inv + 0.5)
+        return (r, c) if 0 <= r < rows and 0 <= c < cols else None
+
+    def free(px: float, pz: float) -> bool:
+        rc = cell(px, pz)
+        return rc is not None and bool(walkable[rc])
+
+    for _ in range(steps):
+        if free(x + sx, z + sz):
+            x, z = x + sx, z + sz
+            continue
+        options = [(sx, 0.0), (0.0, sz)]
+        rc = cell(x + sx, z + sz) or cell(x, z)
+        if rc is not None:
+            nx, nz = normals[rc]
+            into_wall = sx * nx + sz * nz
+            if into_wall < 0:
+                options.append((sx - into_wall * nx, sz - into_wall * nz))
+        # Prefer the option that keeps most of the intended motion.
+        options.sort(key=lambda v: -(v[0] * sx + v[1] * sz))
+        for dx, dz in options:
+            if dx * sx + dz * sz > 1e-12 and free(x + dx, z + dz):
+                x, z = x + dx, z + dz
+                break
+        else:
+            break
+    return np.array([x, position[1], z])

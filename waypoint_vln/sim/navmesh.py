@@ -1,0 +1,350 @@
+"""Walkable grid from a triangle mesh: floor heights, clearance, islands, snapping, sampling.
+
+World frame (docs/contracts.md): y up, metres. The grid is a regular raster over the (x, z)
+plane: cell [row, col] has its centre at x = origin[0] + col * cell, z = origin[1] + row * cell
+(rows along +z, cols along +x). A cell is walkable when an agent cylinder of `agent_radius` and
+`agent_height` can stand on its floor (construction: docs/navigation.md).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import math
+import os
+import zipfile
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+from waypoint_vln.fileio import DataFileError, atomic_write_bytes
+
+#: Steepest floor slope (degrees from horizontal) that still counts as floor.
+MAX_FLOOR_SLOPE_DEG = 30.0
+#: Most surfaces one downward ray column records (ceilings, furniture, floors, slab bottoms).
+MAX_RAY_LAYERS = 24
+#: Version of the `.npz` layout and of the construction; bump when either changes.
+GRID_FORMAT_VERSION = 1
+_EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
+
+
+class SnapError(ValueError):
+    """A point cannot be moved onto the walkable area (nothing walkable near it)."""
+
+
+class WalkableGrid:
+    """Where an agent can stand, on a (x, z) raster with one floor height per cell.
+
+    Attributes: `cell` (m), `origin` (world x, z of the centre of cell [0, 0]), `walkable`
+    bool[rows, cols], `floor_y` float32[rows, cols] (m, nan where no floor), `islands`
+    int32[rows, cols] (8-connected components of `walkable`, -1 elsewhere), `largest_island`
+    (id of the island with most cells, -1 when nothing is walkable), `params` (construction
+    parameters, used as the cache key).
+    """
+
+    def __init__(self, cell: float, origin, walkable: np.ndarray, floor_y: np.ndarray,
+                 params: dict | None = None):
+        walkable = np.asarray(walkable, dtype=bool)
+        floor_y = np.asarray(floor_y, dtype=np.float32)
+        if walkable.ndim != 2 or walkable.shape != floor_y.shape:
+            raise ValueError(f"walkable {walkable.shape} and floor_y {floor_y.shape} must be equal 2-D shapes")
+        if not cell > 0:
+            raise ValueError(f"cell must be > 0 metres, got {cell}")
+        if np.any(walkable & ~np.isfinite(floor_y)):
+            raise ValueError("every walkable cell needs a finite floor_y")
+        self.cell = float(cell)
+        self.origin = np.asarray(origin, dtype=np.float64).reshape(2)
+        self.walkable = walkable
+        self.floor_y = floor_y
+        self.params = dict(params or {})
+        labels, count = ndimage.label(walkable, structure=_EIGHT_CONNECTED)
+        self.islands = (labels - 1).astype(np.int32)
+        sizes = np.bincount(labels.ravel(), minlength=count + 1)[1:]
+        self.island_sizes = sizes
+        self.largest_island = int(np.argmax(sizes)) if count else -1
+        self._nearest_walkable: np.ndarray | None = None
+        self._boundary_normals: np.ndarray | None = None
+        self._island_cells: dict[int, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_mesh(cls, mesh, cell: float = 0.05, agent_radius: float = 0.1,
+                  agent_height: float = 1.5, max_climb: float = 0.2) -> WalkableGrid:
+        """Build the grid of a `trimesh.Trimesh` in world metres (y up).
+
+        Floor per cell: the lowest near-horizontal surface under the cell centre with at least
+        `agent_height` free above it (downward Embree rays, all layers). Blocked: any geometry
+        between floor + `max_climb` and floor + `agent_height` within `agent_radius`, cells
+        without floor and both sides of steps higher than `max_climb` (then dilated by the radius).
+        """
+        for name, value in (("cell", cell), ("agent_radius", agent_radius),
+                            ("agent_height", agent_height), ("max_climb", max_climb)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        if cell <= 0 or agent_height <= max_climb:
+            raise ValueError(f"need cell > 0 and agent_height > max_climb (got cell={cell}, "
+                             f"agent_height={agent_height}, max_climb={max_climb})")
+        triangles = np.asarray(getattr(mesh, "triangles", np.zeros((0, 3, 3))), dtype=np.float64)
+        if triangles.ndim != 3 or len(triangles) == 0:
+            raise ValueError("mesh has no triangles: cannot build a walkable grid")
+        params = dict(cell=float(cell), agent_radius=float(agent_radius),
+                      agent_height=float(agent_height), max_climb=float(max_climb),
+                      max_slope_deg=MAX_FLOOR_SLOPE_DEG, version=GRID_FORMAT_VERSION)
+        lo, hi = triangles.reshape(-1, 3).min(0), triangles.reshape(-1, 3).max(0)
+        # One padding cell on every side so the border is never walkable.
+        origin = np.array([lo[0] - cell / 2, lo[2] - cell / 2])
+        cols = int(math.ceil((hi[0] - lo[0]) / cell)) + 2
+        rows = int(math.ceil((hi[2] - lo[2]) / cell)) + 2
+        floor_y = _floor_heights(triangles, origin, rows, cols, cell, hi[1] + 1.0, agent_height)
+        has_floor = np.isfinite(floor_y)
+        obstacle = ~has_floor | _step_edges(floor_y, max_climb)
+        if has_floor.any():
+            obstacle |= _occupied_in_band(triangles, floor_y, origin, cell, max_climb, agent_height)
+        disk = _disk(agent_radius / cell + 0.5)
+        walkable = has_floor & ~ndimage.binary_dilation(obstacle, structure=disk)
+        return cls(cell, origin, walkable, np.where(has_floor, floor_y, np.nan), params)
+
+    # ------------------------------------------------------------------ coordinates
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.walkable.shape
+
+    def world_to_cell(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, cols) int64 of the cells containing `points[..., 3]` (may lie outside the grid)."""
+        p = np.asarray(points, dtype=np.float64)
+        cols = np.floor((p[..., 0] - self.origin[0]) / self.cell + 0.5).astype(np.int64)
+        rows = np.floor((p[..., 2] - self.origin[1]) / self.cell + 0.5).astype(np.int64)
+        return rows, cols
+
+    def cell_to_world(self, rows, cols) -> np.ndarray:
+        """World points [..., 3] of cell centres, y = floor height (nan where no floor)."""
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        inside = self._inside(rows, cols)
+        y = np.full(rows.shape, np.nan)
+        y[inside] = self.floor_y[rows[inside], cols[inside]]
+        return np.stack([self.origin[0] + cols * self.cell, y, self.origin[1] + rows * self.cell], -1)
+
+    def _inside(self, rows, cols) -> np.ndarray:
+        return (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
+
+    # ------------------------------------------------------------------ queries
+    def is_navigable(self, points):
+        """Whether the cell under each point is walkable (the point's y is ignored).
+
+        A single point [3] gives a bool; points [..., 3] give a bool array [...].
+        """
+        rows, cols = self.world_to_cell(points)
+        inside = self._inside(rows, cols)
+        result = np.zeros(rows.shape, dtype=bool)
+        result[inside] = self.walkable[rows[inside], cols[inside]]
+        return bool(result) if result.ndim == 0 else result
+
+    def island_of(self, point) -> int:
+        """Island id under `point`, -1 when the point is not on the walkable area."""
+        rows, cols = self.world_to_cell(point)
+        if not self._inside(rows, cols):
+            return -1
+        return int(self.islands[rows, cols])
+
+    def snap_point(self, point, max_distance: float = 1.0) -> np.ndarray:
+        """The point itself (y = floor) if navigable, else the nearest walkable cell centre.
+
+        Raises `SnapError` naming the point when no walkable cell lies within `max_distance` m.
+        """
+        p = np.asarray(point, dtype=np.float64).reshape(3)
+        if not np.all(np.isfinite(p)):
+            raise SnapError(f"cannot snap non-finite point {p.tolist()} onto the walkable area")
+        rows, cols = self.world_to_cell(p)
+        if self._inside(rows, cols) and self.walkable[rows, cols]:
+            return np.array([p[0], float(self.floor_y[rows, cols]), p[2]])
+        if self.largest_island < 0:
+            raise SnapError(f"cannot snap {p.tolist()}: the grid has no walkable cell")
+        r = int(np.clip(rows, 0, self.shape[0] - 1))
+        c = int(np.clip(cols, 0, self.shape[1] - 1))
+        nr, nc = self._nearest_walkable_index()[:, r, c]
+        snapped = self.cell_to_world(nr, nc)
+        gap = math.hypot(snapped[0] - p[0], snapped[2] - p[2])
+        if gap > max_distance:
+            raise SnapError(f"cannot snap {p.tolist()}: the nearest walkable cell is {gap:.2f} m away "
+                            f"(more than max_distance={max_distance} m)")
+        return snapped
+
+    def _nearest_walkable_index(self) -> np.ndarray:
+        if self._nearest_walkable is None:
+            _, index = ndimage.distance_transform_edt(~self.walkable, return_indices=True)
+            self._nearest_walkable = index
+        return self._nearest_walkable
+
+    @property
+    def boundary_normals(self) -> np.ndarray:
+        """float64[rows, cols, 2] unit (x, z) normals of the walkable boundary, pointing into the
+        walkable area (gradient of the walkable mask smoothed over 5 x 5 cells; 0 where flat)."""
+        if self._boundary_normals is None:
+            smooth = ndimage.uniform_filter(self.walkable.astype(np.float64), size=5, mode="constant")
+            d_row, d_col = np.gradient(smooth)
+            normals = np.stack([d_col, d_row], -1)
+            norm = np.linalg.norm(normals, axis=-1, keepdims=True)
+            self._boundary_normals = np.divide(normals, norm, out=np.zeros_like(normals), where=norm > 1e-9)
+        return self._boundary_normals
+
+    def sample_navigable_point(self, rng: np.random.Generator, island: int | None = None) -> np.ndarray:
+        """A uniformly random walkable point [3] of `island` (largest island by default)."""
+        island = self.largest_island if island is None else int(island)
+        if island < 0 or island >= len(self.island_sizes):
+            raise ValueError(f"no island {island}: the grid has {len(self.island_sizes)} islands")
+        cells = self._island_cells.get(island)
+        if cells is None:
+            cells = np.flatnonzero(self.islands.ravel() == island)
+            self._island_cells[island] = cells
+        row, col = np.unravel_index(cells[rng.integers(len(cells))], self.shape)
+        jitter = rng.uniform(-0.45, 0.45, size=2) * self.cell
+        point = self.cell_to_world(row, col)
+        point[0] += jitter[0]
+        point[2] += jitter[1]
+        return point
+
+    def segment_is_walkable(self, a, b) -> bool:
+        """Whether every cell along the straight (x, z) segment a -> b is walkable.
+
+        Checked at points every cell / 4 along the segment (both ends included).
+        """
+        a = np.asarray(a, dtype=np.float64).reshape(3)
+        b = np.asarray(b, dtype=np.float64).reshape(3)
+        length = math.hypot(b[0] - a[0], b[2] - a[2])
+        count = int(math.ceil(length / (self.cell / 4))) + 1
+        t = np.linspace(0.0, 1.0, count)[:, None]
+        return bool(np.all(self.is_navigable(a + t * (b - a))))
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the grid as a compressed `.npz` (atomically)."""
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, cell=self.cell, origin=self.origin, walkable=self.walkable,
+                            floor_y=self.floor_y, params=np.array(json.dumps(self.params, sort_keys=True)))
+        return atomic_write_bytes(path, buffer.getvalue())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> WalkableGrid:
+        """Read a grid written by `save`; `DataFileError` naming the file when it is not one."""
+        path = Path(path)
+        if not path.exists():
+            raise FileNotFoundError(f"{path}: walkable grid file not found")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                params = json.loads(str(data["params"]))
+                return cls(float(data["cell"]), data["origin"], data["walkable"], data["floor_y"], params)
+        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as e:
+            raise DataFileError(f"{path}: not a walkable grid .npz ({e}); delete it to rebuild") from e
+
+
+def mesh_fingerprint(mesh) -> str:
+    """A short hash of a mesh's vertices and faces (identifies the geometry in cache keys)."""
+    digest = hashlib.blake2b(digest_size=12)
+    digest.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
+    digest.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    return digest.hexdigest()
+
+
+def _disk(radius_cells: float) -> np.ndarray:
+    """Boolean disk structuring element of the given radius (cells, centre-to-centre)."""
+    r = int(math.floor(radius_cells))
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    return (xx * xx + yy * yy) <= radius_cells * radius_cells
+
+
+def _floor_heights(triangles, origin, rows, cols, cell, top_y, agent_height) -> np.ndarray:
+    """float64[rows, cols] floor y per cell centre (nan: none), by multi-layer downward rays."""
+    from embreex import mesh_construction, rtcore_scene
+
+    scene = rtcore_scene.EmbreeScene()
+    mesh_construction.TriangleMesh(scene=scene, vertices=triangles.astype(np.float32))
+    normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    norm = np.linalg.norm(normals, axis=1)
+    # Standable faces point up (counter-clockwise winding seen from above), as in recast.
+    flat = (normals[:, 1] >= math.cos(math.radians(MAX_FLOOR_SLOPE_DEG)) * norm) & (norm > 0)
+
+    zz, xx = np.meshgrid(origin[1] + np.arange(rows) * cell, origin[0] + np.arange(cols) * cell, indexing="ij")
+    n = rows * cols
+    origins = np.stack([xx.ravel(), np.full(n, top_y), zz.ravel()], 1).astype(np.float32)
+    down = np.tile(np.array([[0.0, -1.0, 0.0]], dtype=np.float32), (n, 1))
+    floor = np.full(n, np.nan)
+    above = np.full(n, np.inf)          # y of the previous (higher) surface in each column
+    active = np.arange(n)
+    for _ in range(MAX_RAY_LAYERS):
+        hit = scene.run(origins[active], down[active], output=1)
+        found = hit["primID"] >= 0
+        active, prim = active[found], hit["primID"][found]
+        if active.size == 0:
+            break
+        y = origins[active, 1].astype(np.float64) - hit["tfar"][found]
+        standable = flat[prim] & (above[active] - y >= agent_height)
+        # Rays travel downwards, so a later standable hit is lower: keep overwriting.
+        floor[active[standable]] = y[standable]
+        above[active] = y
+        origins[active, 1] = (y - 1e-3).astype(np.float32)
+    return floor.reshape(rows, cols)
+
+
+def _step_edges(floor_y, max_climb) -> np.ndarray:
+    """Cells with a 4-neighbour whose floor differs by more than `max_climb` (both sides)."""
+    edges = np.zeros(floor_y.shape, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        vertical = np.abs(np.diff(floor_y, axis=0)) > max_climb
+        horizontal = np.abs(np.diff(floor_y, axis=1)) > max_climb
+    edges[:-1] |= vertical
+    edges[1:] |= vertical
+    edges[:, :-1] |= horizontal
+    edges[:, 1:] |= horizontal
+    return edges
+
+
+def _occupied_in_band(triangles, floor_y, origin, cell, max_climb, agent_height) -> np.ndarray:
+    """Cells holding geometry between their floor + max_climb and floor + agent_height.
+
+    Triangles are sampled on a barycentric lattice at most cell / 2 apart; each sample is
+    compared with the floor of its own cell (the nearest floor where the cell has none).
+    """
+    rows, cols = floor_y.shape
+    has_floor = np.isfinite(floor_y)
+    _, index = ndimage.distance_transform_edt(~has_floor, return_indices=True)
+    reference = floor_y[index[0], index[1]]
+    band_lo, band_hi = np.nanmin(floor_y) + max_climb, np.nanmax(floor_y) + agent_height
+    tri_y = triangles[:, :, 1]
+    candidates = triangles[(tri_y.max(1) > band_lo) & (tri_y.min(1) < band_hi)]
+    occupied = np.zeros(rows * cols, dtype=bool)
+    for points in _surface_samples(candidates, spacing=cell / 2):
+        c = np.floor((points[:, 0] - origin[0]) / cell + 0.5).astype(np.int64)
+        r = np.floor((points[:, 2] - origin[1]) / cell + 0.5).astype(np.int64)
+        inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
+        flat_index = r[inside] * cols + c[inside]
+        height = points[inside, 1] - reference.ravel()[flat_index]
+        in_band = (height > max_climb) & (height < agent_height)
+        occupied[flat_index[in_band]] = True
+    return occupied.reshape(rows, cols)
+
+
+def _surface_samples(triangles, spacing, chunk_points=2_000_000):
+    """Yield float64[K, 3] point batches covering every triangle with a lattice <= `spacing` apart."""
+    if len(triangles) == 0:
+        return
+    e1 = triangles[:, 1] - triangles[:, 0]
+    e2 = triangles[:, 2] - triangles[:, 0]
+    n1 = np.maximum(np.ceil(np.linalg.norm(e1, axis=1) / spacing), 1).astype(np.int64)
+    n2 = np.maximum(np.ceil(np.linalg.norm(e2, axis=1) / spacing), 1).astype(np.int64)
+    counts = (n1 + 1) * (n2 + 1)
+    start = 0
+    while start < len(triangles):
+        stop = start + max(1, int(np.searchsorted(np.cumsum(counts[start:]), chunk_points)))
+        stop = min(stop, len(triangles))
+        sel = slice(start, stop)
+        tri = np.repeat(np.arange(stop - start), counts[sel])
+        local = np.arange(len(tri)) - np.repeat(np.cumsum(counts[sel]) - counts[sel], counts[sel])
+        width = (n2[sel] + 1)[tri]
+        a = (local // width) / n1[sel][tri]
+        b = (local % width) / n2[sel][tri]
+        keep = a + b <= 1.0 + 1e-9
+        tri, a, b = tri[keep], a[keep, None], b[keep, None]
+        yield triangles[sel][tri, 0] + a * e1[sel][tri] + b * e2[sel][tri]
+        start = stop
