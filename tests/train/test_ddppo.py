@@ -1,0 +1,117 @@
+"""The PPO trainer on the toy corridor: rollout/update consistency, learning, resume, 2 gloo ranks."""
+
+import socket
+
+import pytest
+import torch
+import torch.distributed as dist
+import torch.multiprocessing as mp
+
+from waypoint_vln.train.config import PPOConfig
+from waypoint_vln.train.ddppo import PPOTrainer
+from waypoint_vln.train.distributed import (
+    DistributedContext,
+    broadcast_parameters,
+    context_from_group,
+)
+
+from .toy import ToyActorCritic, ToyCorridor
+
+CFG = PPOConfig(rollout_steps=16, num_mini_batches=2, lr=3e-3, entropy_coef=0.01, max_grad_norm=0.5)
+
+
+def _trainer(seed: int, ctx=None, cfg=CFG, num_envs: int = 4) -> PPOTrainer:
+    torch.manual_seed(seed)
+    return PPOTrainer(cfg, ToyActorCritic(), ToyCorridor(num_envs, seed), ctx or DistributedContext(),
+                      generator=torch.Generator().manual_seed(seed))
+
+
+def test_update_pass_reproduces_rollout_log_probs_and_values():
+    tr = _trainer(0)
+    tr.collect()  # 16 steps over episodes of <= 8 steps: several done masks inside the rollout
+    st = tr.storage
+    assert (st.masks[1:17] == 0).any()
+    st.compute_returns(torch.zeros(4), 0.99, 0.95, normalize=False)
+    (mb,) = list(st.mini_batches(1, torch.Generator().manual_seed(0)))
+    perm = torch.randperm(4, generator=torch.Generator().manual_seed(0))
+    ev = tr.ac.evaluate(mb)
+    torch.testing.assert_close(ev.log_probs, st.log_probs[:, perm].reshape(-1))
+    torch.testing.assert_close(ev.values, st.values[:16, perm].reshape(-1))
+
+
+def _mean_return(tr: PPOTrainer, updates: int) -> float:
+    total, count = 0.0, 0
+    for _ in range(updates):
+        stats = tr.train_step()
+        if "episode/return" in stats:
+            total += stats["episode/return"] * stats["episode/count"]
+            count += stats["episode/count"]
+    return total / max(count, 1)
+
+
+def test_short_ppo_run_improves_return_when_goal_is_straight_ahead():
+    tr = _trainer(1)
+    before = _mean_return(tr, 5)
+    _mean_return(tr, 50)
+    after = _mean_return(tr, 10)
+    assert after > before + 1.0, (before, after)
+
+
+def _run(tr: PPOTrainer, updates: int) -> list[float]:
+    return [tr.train_step()["loss/total"] for _ in range(updates)]
+
+
+def test_resume_between_updates_is_bit_exact():
+    full = _trainer(2)
+    losses_full = _run(full, 6)
+
+    first = _trainer(2)
+    losses_a = _run(first, 3)
+    state = {"trainer": first.state_dict(), "model": first.ac.state_dict(), "env": first.envs.get_state(),
+             "torch": torch.get_rng_state()}
+    resumed = _trainer(99)  # different init; everything must come from the saved state
+    resumed.ac.load_state_dict(state["model"])
+    resumed.envs.set_state(state["env"])
+    resumed.load_state_dict(state["trainer"], env_state_restored=True)
+    torch.set_rng_state(state["torch"])
+    losses_b = _run(resumed, 3)
+    assert losses_a + losses_b == losses_full
+    for p, q in zip(full.ac.parameters(), resumed.ac.parameters(), strict=True):
+        assert torch.equal(p, q)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _rank_main(rank: int, world: int, port: int, out: str) -> None:
+    torch.set_num_threads(1)
+    dist.init_process_group("gloo", init_method=f"tcp://127.0.0.1:{port}", rank=rank, world_size=world)
+    try:
+        ctx = context_from_group(torch.device("cpu"))
+        tr = _trainer(10 + rank, ctx, num_envs=2 + rank)  # different init, envs and speed per rank
+        broadcast_parameters(tr.ac, ctx)
+        for _ in range(3):
+            tr.train_step()
+        flat = torch.cat([p.detach().reshape(-1) for p in tr.ac.parameters()])
+        torch.save({"params": flat, "steps": tr.env_steps}, f"{out}/rank{rank}.pt")
+    finally:
+        dist.destroy_process_group()
+
+
+def test_two_gloo_ranks_keep_identical_parameters(tmp_path):
+    port = _free_port()
+    mp.spawn(_rank_main, args=(2, port, str(tmp_path)), nprocs=2, join=True)
+    r0, r1 = (torch.load(tmp_path / f"rank{r}.pt") for r in (0, 1))
+    assert torch.equal(r0["params"], r1["params"])
+    assert r0["steps"] == r1["steps"] > 0
+    torch.manual_seed(10)
+    assert not torch.equal(r0["params"], torch.cat([p.detach().reshape(-1) for p in ToyActorCritic().parameters()]))
+
+
+@pytest.mark.parametrize("fraction", [0.5])
+def test_preemption_never_triggers_alone(fraction):
+    tr = _trainer(3, cfg=PPOConfig(sync_fraction=fraction, num_mini_batches=2))
+    assert tr.collect() == 16

@@ -1,0 +1,107 @@
+"""Training checkpoints: weights, optimiser, every RNG, counters, data position and the config.
+
+A checkpoint is one `torch.save` file written atomically (`fileio.atomic_write_bytes`), loadable with
+`torch.load(weights_only=True)` (only tensors, numbers, strings, lists and dicts inside). Keys:
+`format` (CHECKPOINT_FORMAT), `config` (the experiment config as a plain dict), `model`, `optimizer`,
+`counters` (e.g. update, env_steps, epoch), `data` (data position: trainer-specific dict),
+`rng` (per rank: python, numpy global, torch CPU, torch CUDA, named generators), `metrics`.
+"""
+
+from __future__ import annotations
+
+import io
+import random
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from waypoint_vln.config import ConfigError, diff
+from waypoint_vln.fileio import DataFileError, atomic_write_bytes
+
+CHECKPOINT_FORMAT = "waypoint-vln-checkpoint-1"
+
+RESUME_TOLERATED = ("out_dir", "train.device", "train.torch_threads", "train.vector_workers")
+"""Config keys that may change between a run and its resumption (they do not change the results)."""
+
+
+def capture_rng(generators: dict[str, Any] | None = None) -> dict:
+    """State of python's, numpy's and torch's global RNGs plus named numpy / torch generators."""
+    legacy = np.random.get_state()
+    state = {
+        "python": _to_lists(random.getstate()),
+        "numpy_global": [legacy[0], torch.from_numpy(legacy[1].astype(np.int64)), *legacy[2:]],
+        "torch": torch.get_rng_state(),
+        "torch_cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+        "generators": {},
+    }
+    for name, gen in (generators or {}).items():
+        if isinstance(gen, np.random.Generator):
+            state["generators"][name] = {"numpy": gen.bit_generator.state}
+        elif isinstance(gen, torch.Generator):
+            state["generators"][name] = {"torch": gen.get_state()}
+        else:
+            raise TypeError(f"capture_rng: generator {name!r} is a {type(gen).__name__}, not numpy or torch")
+    return state
+
+
+def restore_rng(state: dict, generators: dict[str, Any] | None = None) -> None:
+    """Inverse of `capture_rng`; every named generator must be present in `state`."""
+    random.setstate(_to_tuples(state["python"]))
+    kind, keys, *rest = state["numpy_global"]
+    np.random.set_state((kind, keys.numpy().astype(np.uint32), *rest))
+    torch.set_rng_state(state["torch"])
+    if state["torch_cuda"] and torch.cuda.is_available():
+        torch.cuda.set_rng_state_all(state["torch_cuda"])
+    for name, gen in (generators or {}).items():
+        if name not in state["generators"]:
+            raise DataFileError(f"checkpoint has no state for RNG {name!r}; was it written by another trainer?")
+        saved = state["generators"][name]
+        if isinstance(gen, np.random.Generator):
+            gen.bit_generator.state = saved["numpy"]
+        else:
+            gen.set_state(saved["torch"])
+
+
+def _to_lists(x: Any) -> Any:
+    return [_to_lists(v) for v in x] if isinstance(x, tuple) else x
+
+
+def _to_tuples(x: Any) -> Any:
+    return tuple(_to_tuples(v) for v in x) if isinstance(x, list) else x
+
+
+def save_checkpoint(path: str | Path, **contents: Any) -> Path:
+    """Write a checkpoint atomically; `contents` are the keys listed in the module docstring."""
+    buffer = io.BytesIO()
+    torch.save({"format": CHECKPOINT_FORMAT, **contents}, buffer)
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
+    """Read a checkpoint; errors name the file and what is wrong with it."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: checkpoint not found")
+    try:
+        ckpt = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as e:  # torch raises many types for corrupt files
+        raise DataFileError(f"{path}: not a readable torch checkpoint ({e})") from e
+    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise DataFileError(f"{path}: not a waypoint-vln checkpoint (expected format {CHECKPOINT_FORMAT!r})")
+    for key in ("config", "model"):
+        if key not in ckpt:
+            raise DataFileError(f"{path}: checkpoint lacks {key!r}")
+    return ckpt
+
+
+def check_resume_config(saved: dict, current: dict, path: str | Path) -> None:
+    """Raise ConfigError listing every key (except RESUME_TOLERATED) that differs from the checkpoint's."""
+    changed = [d for d in diff(saved, current) if d.split(":", 1)[0] not in RESUME_TOLERATED]
+    if changed:
+        raise ConfigError(
+            f"cannot resume from {path}: the config differs from the checkpoint's in "
+            f"{len(changed)} key(s):\n  " + "\n  ".join(changed)
+            + "\nUse the checkpoint's config (its values are on the left) or start a new out_dir."
+        )

@@ -1,0 +1,141 @@
+"""Training configs: the trainer, imitation learning and PPO dataclasses, and the experiment that
+composes them with the simulator, env and model configs (two levels deep: `ppo.clip`, `model.offset`).
+
+Load with `waypoint_vln.config.load_config(ExperimentConfig, "configs/wpn-dc.yaml", ["ppo.lr=1e-4"])`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from waypoint_vln.config import ConfigError
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What every trainer shares."""
+
+    algorithm: str = "ppo"
+    """`il` (imitation learning, teacher forcing or DAgger) or `ppo` (DD-PPO)."""
+    num_envs: int = 4
+    """Environments per process (rank); the paper uses 4 per GPU worker."""
+    vector_workers: int = 0
+    """Worker processes for those envs; 0 steps them in the training process."""
+    split: str = "train"
+    """Split the agent is trained on."""
+    eval_split: str = "val_unseen"
+    """Split of the periodic evaluation; the best checkpoint by its SPL is kept."""
+    eval_episodes: int = 0
+    """Episodes of `eval_split` per periodic evaluation; 0 = all."""
+    eval_interval: int = 50
+    """Updates (PPO) or epochs / DAgger iterations (IL) between evaluations; 0 = only at the end."""
+    checkpoint_interval: int = 50
+    """Updates (PPO) or epochs (IL) between checkpoints (`latest.pt`); 0 = only at the end."""
+    log_interval: int = 1
+    """Updates (PPO) or epochs (IL) between TensorBoard scalar writes."""
+    adam_eps: float = 1e-5
+    """Adam epsilon (both trainers)."""
+    init_checkpoint: str = ""
+    """Initialise the model weights from this checkpoint (e.g. IL before PPO fine-tuning); '' = scratch."""
+    device: str = "cpu"
+    """`cpu`, `cuda` or `auto` (cuda when available); DD-PPO ranks use cuda:<local rank>."""
+    torch_threads: int = 0
+    """torch.set_num_threads per process; 0 leaves torch's default."""
+
+    def validate(self) -> None:
+        if self.algorithm not in ("il", "ppo"):
+            raise ConfigError(f"train.algorithm={self.algorithm!r}: expected 'il' or 'ppo'")
+        if self.num_envs < 1:
+            raise ConfigError(f"train.num_envs={self.num_envs}: need at least 1")
+        if self.device not in ("cpu", "cuda", "auto"):
+            raise ConfigError(f"train.device={self.device!r}: expected cpu, cuda or auto")
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """DD-PPO; the defaults are the paper's hyperparameters (DESIGN.md section 1)."""
+
+    num_updates: int = 10000
+    """PPO updates per run (each collects `rollout_steps` steps on every env of every rank)."""
+    rollout_steps: int = 16
+    """Steps per env per rollout (before straggler preemption)."""
+    epochs: int = 2
+    """Passes over each rollout."""
+    num_mini_batches: int = 4
+    """Mini-batches per epoch (split by env, so at most `train.num_envs`)."""
+    lr: float = 2e-4
+    """Adam learning rate."""
+    clip: float = 0.2
+    """PPO ratio clip and value clip epsilon."""
+    clip_value_loss: bool = True
+    """Clip the value loss around the rollout's values."""
+    gamma: float = 0.99
+    """Discount per waypoint step."""
+    tau: float = 0.95
+    """GAE lambda."""
+    normalize_advantage: bool = True
+    """Normalise advantages over the rollout (the paper; the released code does not)."""
+    value_loss_coef: float = 0.5
+    """c_v."""
+    offset_reg_coef: float = 0.1146
+    """c_r, weight of the offset regulariser (|mean offset| of the chosen frame, radians)."""
+    entropy_coef: float = 0.1
+    """c_e (the paper; the released code uses 0.01)."""
+    pano_entropy_coef: float = 1.5
+    """c_p."""
+    offset_entropy_coef: float = 1.0
+    """c_o."""
+    distance_entropy_coef: float = 1.0
+    """c_d."""
+    max_grad_norm: float = 0.2
+    """Global gradient-norm clip."""
+    sync_fraction: float = 0.6
+    """DD-PPO: a rank's rollout is preempted once this fraction of ranks has finished its own."""
+    min_rollout_fraction: float = 0.25
+    """DD-PPO: never preempt before this fraction of `rollout_steps` (habitat's rule)."""
+    store_features: bool = True
+    """With frozen encoders, store encoder features in the rollout instead of images."""
+
+    def validate(self) -> None:
+        if self.rollout_steps < 1 or self.epochs < 1 or self.num_mini_batches < 1:
+            raise ConfigError("ppo.rollout_steps, ppo.epochs and ppo.num_mini_batches must be >= 1")
+        if not 0.0 < self.sync_fraction <= 1.0:
+            raise ConfigError(f"ppo.sync_fraction={self.sync_fraction}: expected a fraction in (0, 1]")
+
+
+@dataclass(frozen=True)
+class ILConfig:
+    """Imitation learning from the waypoint expert."""
+
+    mode: str = "dagger"
+    """`teacher_forcing` (expert trajectories only) or `dagger` (expert/policy mixture, relabelled)."""
+    iterations: int = 4
+    """DAgger iterations (data collection rounds); teacher forcing collects once."""
+    episodes_per_iteration: int = 0
+    """Episodes collected per iteration; 0 = the whole split."""
+    epochs_per_iteration: int = 4
+    """Passes over all collected data after each collection round."""
+    beta: float = 1.0
+    """Probability of executing the expert's action in DAgger round 0."""
+    beta_decay: float = 0.5
+    """beta of round k = beta * beta_decay**k."""
+    batch_episodes: int = 8
+    """Episodes (whole sequences) per gradient step."""
+    lr: float = 1e-3
+    """Adam learning rate."""
+    max_grad_norm: float = 1.0
+    """Global gradient-norm clip."""
+    max_steps: int = 200
+    """Waypoint steps per collected episode at most."""
+    stop_weight: float = 1.0
+    """Weight of the STOP class in the Pano cross-entropy (1 = unweighted)."""
+    data_dir: str = ""
+    """Where collected episodes are written (one .pt shard per episode); '' = <out_dir>/il_data."""
+
+    def validate(self) -> None:
+        if self.mode not in ("teacher_forcing", "dagger"):
+            raise ConfigError(f"il.mode={self.mode!r}: expected 'teacher_forcing' or 'dagger'")
+        if self.batch_episodes < 1 or self.iterations < 1 or self.epochs_per_iteration < 1:
+            raise ConfigError("il.batch_episodes, il.iterations and il.epochs_per_iteration must be >= 1")
+        if not 0.0 <= self.beta <= 1.0:
+            raise ConfigError(f"il.beta={self.beta}: expected a probability in [0, 1]")

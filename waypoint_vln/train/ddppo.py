@@ -1,0 +1,201 @@
+"""Decentralised distributed PPO (DD-PPO): every rank collects its own rollout, gradients are averaged.
+
+`PPOTrainer` is independent of the concrete env and model: it needs an `EnvBatch` (auto-resetting
+batch of envs) and an `ActorCritic` (policy adapter, see `waypoint_vln.train.actor_critic`). With
+one process it is plain PPO; under torchrun every rank runs the same loop, preempting its rollout
+once `ppo.sync_fraction` of the ranks have finished theirs, and all-reducing gradients.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import torch
+
+from waypoint_vln.train.config import PPOConfig
+from waypoint_vln.train.distributed import (
+    DistributedContext,
+    StragglerPreemption,
+    all_reduce_gradients,
+    mean_over_ranks,
+    sum_over_ranks,
+)
+from waypoint_vln.train.ppo import PolicyEvaluation, ppo_update
+from waypoint_vln.train.rollout import MiniBatch, RolloutStorage, TensorDict
+
+
+class EnvBatch(Protocol):
+    """A batch of auto-resetting envs. After an episode ends, `step` returns the next episode's first
+    observation and puts the last one in `info["final_observation"]`; `info["episode"]` (a dict of
+    episode metrics such as success / spl) appears on the step that ends an episode."""
+
+    num_envs: int
+
+    def reset(self) -> list[dict]: ...
+
+    def step(self, actions: list) -> tuple[list[dict], list[float], list[bool], list[bool], list[dict]]: ...
+
+
+class ActorCritic(Protocol):
+    """What the trainer needs of a policy (recurrent, batched over envs)."""
+
+    def parameters(self): ...
+
+    def initial_state(self, num_envs: int) -> torch.Tensor: ...
+
+    def batch(self, observations: list[dict]) -> TensorDict:
+        """Stack env observations into the tensors the rollout stores (images or features)."""
+
+    def act(
+        self, obs: TensorDict, rnn: torch.Tensor, masks: torch.Tensor, deterministic: bool = False
+    ) -> tuple[TensorDict, torch.Tensor, torch.Tensor, torch.Tensor, list]:
+        """(stored actions, log_probs [N], values [N], new rnn states, env actions)."""
+
+    def value(self, obs: TensorDict, rnn: torch.Tensor, masks: torch.Tensor) -> torch.Tensor: ...
+
+    def evaluate(self, mb: MiniBatch) -> PolicyEvaluation: ...
+
+
+class EpisodeTracker:
+    """Running returns and the metrics of finished training episodes (for logging)."""
+
+    def __init__(self, num_envs: int):
+        self.returns = [0.0] * num_envs
+        self.finished: list[dict[str, float]] = []
+
+    def record(self, rewards: list[float], dones: list[bool], infos: list[dict]) -> None:
+        for i, (r, d, info) in enumerate(zip(rewards, dones, infos, strict=True)):
+            self.returns[i] += float(r)
+            if d:
+                metrics = {k: float(v) for k, v in (info.get("episode") or {}).items() if isinstance(v, int | float)}
+                self.finished.append({"return": self.returns[i], **metrics})
+                self.returns[i] = 0.0
+
+    def pop_means(self) -> tuple[dict[str, float], int]:
+        """(summed metrics, count) of episodes finished since the last call."""
+        done, self.finished = self.finished, []
+        sums: dict[str, float] = {}
+        for ep in done:
+            for k, v in ep.items():
+                sums[k] = sums.get(k, 0.0) + v
+        return sums, len(done)
+
+
+class PPOTrainer:
+    """Rollout collection + PPO update for one rank. State for checkpoints: `state_dict()`."""
+
+    def __init__(
+        self,
+        cfg: PPOConfig,
+        actor_critic: ActorCritic,
+        envs: EnvBatch,
+        ctx: DistributedContext,
+        adam_eps: float = 1e-5,
+        generator: torch.Generator | None = None,
+    ):
+        self.cfg, self.ac, self.envs, self.ctx = cfg, actor_critic, envs, ctx
+        self.parameters = [p for p in actor_critic.parameters() if p.requires_grad]
+        self.optimizer = torch.optim.Adam(self.parameters, lr=cfg.lr, eps=adam_eps)
+        self.generator = generator or torch.Generator().manual_seed(0)
+        self.storage = RolloutStorage(cfg.rollout_steps, envs.num_envs)
+        self.preemption = StragglerPreemption(ctx, cfg.sync_fraction, max(1, int(cfg.min_rollout_fraction * cfg.rollout_steps)))
+        self.tracker = EpisodeTracker(envs.num_envs)
+        self.update_count = 0
+        self.env_steps = 0
+        self._started = False
+
+    def start(self) -> None:
+        """Reset all envs (the first rollout starts from fresh episodes)."""
+        obs = self.ac.batch(self.envs.reset())
+        n = self.envs.num_envs
+        self.storage.set_first(obs, self.ac.initial_state(n), torch.zeros(n))
+        self._started = True
+
+    @torch.no_grad()
+    def collect(self) -> int:
+        """Fill the rollout (or stop early when preempted); returns the steps collected per env."""
+        if not self._started:
+            self.start()
+        for step in range(self.cfg.rollout_steps):
+            if self.preemption.should_stop(self.update_count, step):
+                break
+            obs, rnn, masks = self.storage.current()
+            actions, log_probs, values, new_rnn, env_actions = self.ac.act(obs, rnn, masks)
+            next_obs, rewards, terminated, truncated, infos = self.envs.step(env_actions)
+            trunc_values = torch.zeros(self.envs.num_envs)
+            cut = [i for i, t in enumerate(truncated) if t and not terminated[i]]
+            if cut:
+                final = self.ac.batch([infos[i]["final_observation"] for i in cut])
+                trunc_values[cut] = self.ac.value(final, new_rnn[cut], torch.ones(len(cut)))
+            dones = [a or b for a, b in zip(terminated, truncated, strict=True)]
+            self.tracker.record(rewards, dones, infos)
+            self.storage.insert(
+                actions,
+                log_probs,
+                values,
+                torch.tensor(rewards, dtype=torch.float32),
+                torch.tensor(terminated, dtype=torch.float32),
+                torch.tensor([t and not d for t, d in zip(truncated, terminated, strict=True)], dtype=torch.float32),
+                trunc_values,
+                self.ac.batch(next_obs),
+                new_rnn,
+                torch.tensor([0.0 if d else 1.0 for d in dones]),
+            )
+        self.preemption.finished(self.update_count)
+        return self.storage.step
+
+    def update(self) -> dict[str, float]:
+        """Advantages, PPO epochs with all-reduced gradients; returns stats averaged over ranks."""
+        with torch.no_grad():
+            obs, rnn, masks = self.storage.current()
+            next_value = self.ac.value(obs, rnn, masks)
+        self.storage.compute_returns(next_value, self.cfg.gamma, self.cfg.tau, self.cfg.normalize_advantage)
+        stats = ppo_update(
+            self.storage,
+            self.ac.evaluate,
+            self.parameters,
+            self.optimizer,
+            self.cfg,
+            self.generator,
+            reduce_gradients=lambda params: all_reduce_gradients(params, self.ctx),
+        )
+        self.storage.after_update()
+        return mean_over_ranks(stats, self.ctx)
+
+    def train_step(self) -> dict[str, float]:
+        """One collect + update; stats include env steps of all ranks and training-episode means."""
+        steps = self.collect()
+        local_steps = steps * self.envs.num_envs
+        sums, count = self.tracker.pop_means()
+        stats = self.update()
+        keys = sorted(sums)
+        totals = sum_over_ranks([float(local_steps), float(count)] + [sums[k] for k in keys], self.ctx)
+        self.env_steps += int(totals[0])
+        self.update_count += 1
+        stats["rollout/steps_per_env"] = float(steps)
+        stats["rollout/env_steps"] = totals[0]
+        if totals[1] > 0:
+            stats.update({f"episode/{k}": v / totals[1] for k, v in zip(keys, totals[2:], strict=True)})
+            stats["episode/count"] = totals[1]
+        return stats
+
+    def state_dict(self) -> dict[str, Any]:
+        """Optimizer, counters, generator and the carried-over rollout start (env state excluded)."""
+        return {
+            "optimizer": self.optimizer.state_dict(),
+            "update": self.update_count,
+            "env_steps": self.env_steps,
+            "generator": self.generator.get_state(),
+            "storage": self.storage.state_dict() if self._started else None,
+            "returns": list(self.tracker.returns),
+        }
+
+    def load_state_dict(self, state: dict[str, Any], env_state_restored: bool) -> None:
+        """Restore; with `env_state_restored` the rollout continues exactly, else episodes restart."""
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.update_count, self.env_steps = state["update"], state["env_steps"]
+        self.generator.set_state(state["generator"])
+        if env_state_restored and state["storage"] is not None:
+            self.storage.load_state_dict(state["storage"])
+            self.tracker.returns = list(state["returns"])
+            self._started = True
