@@ -1,0 +1,218 @@
+"""Panoramic RGB-D by Embree ray casting (embreex).
+
+`PanoramaRenderer(scene, ...).render(position, heading)` returns 12 frames; frame i looks along
+heading + i * 30 deg (counter-clockwise seen from above, frame 3 to the left), 90 deg horizontal
+field of view, pinhole camera `camera_height` metres above `position` (a floor point), image row 0
+at the top. Depth is z-depth (distance along the frame's optical axis, not along the ray) in
+metres, clipped to [0, depth_max] and divided by depth_max; a ray that hits nothing reads 1.0.
+RGB: per-face colour (or nearest texel for textured faces) times a fixed Lambert term with an
+ambient floor (face normals, two-sided, one directional light from above). A scene with
+`ceiling_height` gets a flat virtual ceiling at floor + ceiling_height: upward rays that leave
+the mesh are shaded and given depth as if they hit it. Misses otherwise are black.
+
+Speed: ray directions of each camera layout are built once (at heading 0, scaled so their
+component along the optical axis is 1, which makes Embree's `tfar` the z-depth) and rotated by
+the heading per call; rays are split by frame across `threads` threads (Embree releases the GIL).
+When RGB and depth have the same size one cast serves both.
+"""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from waypoint_vln.sim.scene import Scene, SceneError
+
+N_FRAMES = 12
+FRAME_STEP_DEG = 30.0
+AMBIENT = 0.5  # shade = AMBIENT + (1 - AMBIENT) * |normal . light|
+LIGHT_DIRECTION = np.array([0.4, 1.0, 0.25]) / np.linalg.norm([0.4, 1.0, 0.25])
+CEILING_RGB = (235, 235, 230)
+BACKGROUND_RGB = (0, 0, 0)
+
+
+def _as_size(size: int | tuple[int, int], what: str) -> tuple[int, int]:
+    h, w = (size, size) if isinstance(size, int | np.integer) else tuple(size)
+    if int(h) < 1 or int(w) < 1:
+        raise ValueError(f"PanoramaRenderer: {what} must be positive, got {size}")
+    return int(h), int(w)
+
+
+def rotation_y(angle: float) -> np.ndarray:
+    """3x3 rotation about +y by `angle` radians (CCW seen from above): -z turns towards -x."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def camera_directions(size: tuple[int, int], hfov_deg: float, n_frames: int = N_FRAMES) -> np.ndarray:
+    """float32[n_frames * H * W, 3] ray directions at heading 0, frame-major then row, column.
+
+    Frame i looks along heading i * 30 deg; each direction has unit component along its
+    frame's optical axis (so a hit distance along it is the z-depth)."""
+    h, w = size
+    focal = (w / 2) / math.tan(math.radians(hfov_deg) / 2)
+    cols = (np.arange(w) + 0.5 - w / 2) / focal
+    rows = -(np.arange(h) + 0.5 - h / 2) / focal
+    x, y = np.meshgrid(cols, rows)
+    local = np.stack([x, y, -np.ones_like(x)], axis=-1).reshape(-1, 3)  # camera looks along -z
+    frames = [local @ rotation_y(math.radians(FRAME_STEP_DEG * i)).T for i in range(n_frames)]
+    return np.ascontiguousarray(np.concatenate(frames), dtype=np.float32)
+
+
+class PanoramaRenderer:
+    """Renders `scene` as 12-frame RGB-D panoramas; see the module docstring for conventions.
+
+    `rgb_size` / `depth_size`: int (square) or (height, width) in pixels. `threads`: worker
+    threads for the ray cast (1 = cast in the calling thread).
+    """
+
+    def __init__(self, scene: Scene, rgb_size: int | tuple[int, int] = 64,
+                 depth_size: int | tuple[int, int] = 64, hfov_deg: float = 90.0,
+                 camera_height: float = 1.25, depth_max: float = 10.0, threads: int = 2) -> None:
+        from embreex import mesh_construction, rtcore_scene
+
+        if len(scene.mesh.faces) == 0:
+            raise SceneError(f"scene {scene.name!r}: cannot render a mesh without triangles")
+        if not 0 < hfov_deg < 180:
+            raise ValueError(f"PanoramaRenderer: hfov_deg must be in (0, 180), got {hfov_deg}")
+        self.scene = scene
+        self.rgb_size = _as_size(rgb_size, "rgb_size")
+        self.depth_size = _as_size(depth_size, "depth_size")
+        self.hfov_deg = float(hfov_deg)
+        self.camera_height = float(camera_height)
+        self.depth_max = float(depth_max)
+        self.threads = max(1, int(threads))
+        triangles = np.asarray(scene.mesh.triangles, dtype=np.float64)
+        self.embree = rtcore_scene.EmbreeScene()
+        self._embree_mesh = mesh_construction.TriangleMesh(
+            scene=self.embree, vertices=np.ascontiguousarray(triangles, dtype=np.float32))
+        self._face_shade = _face_shading(triangles)
+        shaded = scene.face_colors.astype(np.float32) * self._face_shade[:, None]
+        # one extra row: index -1 (a miss) picks the background colour
+        self._colors = np.vstack([np.clip(np.round(shaded), 0, 255).astype(np.uint8),
+                                  np.array(BACKGROUND_RGB, np.uint8)])
+        ceiling_shade = AMBIENT + (1 - AMBIENT) * abs(LIGHT_DIRECTION[1])
+        self._ceiling_rgb = np.round(np.array(CEILING_RGB) * ceiling_shade).astype(np.uint8)
+        self._texture = _TextureAtlas(scene) if scene.is_textured else None
+        self._directions: dict[tuple[int, int], np.ndarray] = {}
+        self._origins: dict[tuple[int, int], np.ndarray] = {}  # reused ray-origin buffers
+        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+
+    def close(self) -> None:
+        """Stop the worker threads (the renderer cannot be used afterwards)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
+
+    def directions(self, size: tuple[int, int], heading: float = 0.0) -> np.ndarray:
+        """float32[12 * H * W, 3] world ray directions for `heading` (cached at heading 0)."""
+        base = self._directions.get(size)
+        if base is None:
+            base = self._directions[size] = camera_directions(size, self.hfov_deg)
+        if heading == 0.0:
+            return base
+        return base @ rotation_y(heading).T.astype(np.float32)
+
+    def camera_origin(self, position) -> np.ndarray:
+        p = np.asarray(position, dtype=np.float64).reshape(3)
+        return np.array([p[0], p[1] + self.camera_height, p[2]], dtype=np.float32)
+
+    def render(self, position, heading: float) -> dict[str, np.ndarray]:
+        """{"rgb": uint8[12, H, W, 3], "depth": float32[12, H', W', 1] in [0, 1]} at the pose
+        (`position` a floor point [x, y, z] in metres, `heading` radians)."""
+        origin = self.camera_origin(position)
+        floor_y = float(np.asarray(position, dtype=np.float64).reshape(3)[1])
+        rotation = rotation_y(float(heading)).T.astype(np.float32)
+        rgb = np.empty((N_FRAMES, *self.rgb_size, 3), np.uint8)
+        depth = np.empty((N_FRAMES, *self.depth_size, 1), np.float32)
+        jobs = [(self.rgb_size, rgb, depth if self.depth_size == self.rgb_size else None)]
+        if self.depth_size != self.rgb_size:
+            jobs.append((self.depth_size, None, depth))
+        tasks = []
+        for size, rgb_out, depth_out in jobs:
+            base = self.directions(size)
+            origins = self._origins.get(size)
+            if origins is None:
+                origins = self._origins[size] = np.empty_like(base)
+            per_frame = size[0] * size[1]
+            bounds = np.linspace(0, N_FRAMES, self.threads + 1).round().astype(int)
+            for f0, f1 in zip(bounds[:-1], bounds[1:], strict=True):
+                if f1 > f0:
+                    rays = slice(f0 * per_frame, f1 * per_frame)
+                    tasks.append((base[rays], origins[rays], f0, f1, rgb_out, depth_out))
+
+        def run(task):
+            base, origins, f0, f1, rgb_out, depth_out = task
+            origins[:] = origin
+            self._shade_chunk(base @ rotation, origins, floor_y, f0, f1, rgb_out, depth_out)
+
+        if self._pool is None:
+            for task in tasks:
+                run(task)
+        else:
+            list(self._pool.map(run, tasks))
+        return {"rgb": rgb, "depth": depth}
+
+    def _shade_chunk(self, directions, origins, floor_y, f0, f1, rgb_out, depth_out) -> None:
+        hit = self.embree.run(origins, directions, output=1)
+        prim = hit["primID"]
+        missed = prim < 0
+        ceiling = None
+        if self.scene.ceiling_height is not None:
+            up = directions[:, 1]
+            ceiling = missed & (up > 1e-6)
+        if depth_out is not None:
+            z = np.where(missed, np.float32(np.inf), hit["tfar"])
+            if ceiling is not None and ceiling.any():
+                rise = floor_y + self.scene.ceiling_height - float(origins[0, 1])
+                z[ceiling] = np.maximum(rise, 0.0) / directions[ceiling, 1]
+            np.minimum(z, self.depth_max, out=z)
+            z *= 1.0 / self.depth_max
+            depth_out[f0:f1] = z.reshape(f1 - f0, *depth_out.shape[1:])
+        if rgb_out is not None:
+            colors = np.take(self._colors, prim, axis=0)
+            if self._texture is not None:
+                self._texture.apply(colors, prim, hit["u"], hit["v"], self._face_shade)
+            if ceiling is not None:
+                colors[ceiling] = self._ceiling_rgb
+            rgb_out[f0:f1] = colors.reshape(f1 - f0, *rgb_out.shape[1:])
+
+
+def _face_shading(triangles: np.ndarray) -> np.ndarray:
+    """float32[F] Lambert factor per face (two-sided, degenerate faces count as facing up)."""
+    normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    length = np.linalg.norm(normals, axis=1)
+    cosine = np.abs(normals @ LIGHT_DIRECTION) / np.where(length > 0, length, 1.0)
+    cosine[length == 0] = abs(LIGHT_DIRECTION[1])
+    return (AMBIENT + (1 - AMBIENT) * cosine).astype(np.float32)
+
+
+class _TextureAtlas:
+    """All textures of a scene flattened into one texel array for one vectorised lookup."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.texels = np.concatenate([t.reshape(-1, 3) for t in scene.textures])
+        self.heights = np.array([t.shape[0] for t in scene.textures], np.int64)
+        self.widths = np.array([t.shape[1] for t in scene.textures], np.int64)
+        self.offsets = np.concatenate([[0], np.cumsum(self.heights * self.widths)[:-1]])
+        self.face_texture = np.append(scene.face_texture, -1).astype(np.int64)  # [-1] = miss
+        self.face_uv = scene.face_uv
+
+    def apply(self, colors, prim, u, v, face_shade) -> None:
+        """Overwrite `colors` of rays that hit textured faces with their shaded nearest texel."""
+        tex = self.face_texture[prim]
+        rows = np.flatnonzero(tex >= 0)
+        if rows.size == 0:
+            return
+        faces, tex = prim[rows], tex[rows]
+        bu, bv = u[rows, None], v[rows, None]
+        uv = self.face_uv[faces]  # [k, 3, 2]: hit = (1 - u - v) p0 + u p1 + v p2
+        st = (1 - bu - bv) * uv[:, 0] + bu * uv[:, 1] + bv * uv[:, 2]
+        st -= np.floor(st)  # repeat wrapping
+        w, h = self.widths[tex], self.heights[tex]
+        col = np.minimum((st[:, 0] * w).astype(np.int64), w - 1)
+        row = np.minimum(((1.0 - st[:, 1]) * h).astype(np.int64), h - 1)
+        texel = self.texels[self.offsets[tex] + row * w + col].astype(np.float32)
+        colors[rows] = np.clip(np.round(texel * face_shade[faces, None]), 0, 255).astype(np.uint8)
