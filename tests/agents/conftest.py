@@ -1,0 +1,8 @@
+"""Agent tests reuse the env tests' tiny worlds (tests/env/worlds.py)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "env"))

@@ -1,0 +1,185 @@
+"""WaypointNavEnv / LowLevelNavEnv contract: lifecycle, limits, seeding, observations, reward."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import worlds
+
+from waypoint_vln.agents.baselines import RandomWaypointAgent
+from waypoint_vln.env.actions import MOVE_FORWARD, STOP, TURN_LEFT, TURN_RIGHT, WaypointAction
+from waypoint_vln.env.base import EnvStateError
+from waypoint_vln.env.lowlevel_env import LowLevelNavEnv
+from waypoint_vln.env.records import MotionCommand
+from waypoint_vln.env.waypoint_env import EnvConfig, WaypointNavEnv
+
+# Start at the origin facing -z; goal 5 m straight ahead.
+STRAIGHT = worlds.episode(1, "open", [0.0, 0.0, 0.0], [0.0, 0.0, -5.0])
+SIDEWAYS = worlds.episode(2, "open", [2.0, 0.0, 2.0], [-3.0, 0.0, 2.0], heading=math.pi / 2)
+
+
+def make_env(sim, config=None, episodes=(STRAIGHT, SIDEWAYS), env_class=WaypointNavEnv, rng=None):
+    return env_class(config or EnvConfig(), list(episodes), sim_factory=lambda scene_id: sim, rng=rng)
+
+
+def test_step_before_reset_raises(open_sim):
+    env = make_env(open_sim)
+    with pytest.raises(EnvStateError, match="reset"):
+        env.step(WaypointAction.stop_action())
+
+
+def test_stop_terminates_and_further_steps_raise(open_sim):
+    env = make_env(open_sim)
+    env.reset(options={"episode_id": 1})
+    _, _, terminated, truncated, info = env.step(WaypointAction.stop_action())
+    assert terminated and not truncated
+    assert info["trajectory"].stopped
+    with pytest.raises(EnvStateError, match="ended"):
+        env.step(WaypointAction.stop_action())
+
+
+def test_truncated_at_the_waypoint_limit(open_sim):
+    env = make_env(open_sim, EnvConfig(max_waypoint_steps=3))
+    env.reset(options={"episode_id": 1})
+    ends = []
+    for _ in range(3):
+        _, _, terminated, truncated, info = env.step(WaypointAction.from_polar(0.25, math.pi / 2))
+        ends.append((terminated, truncated))
+    assert ends == [(False, False), (False, False), (False, True)]
+    assert not info["trajectory"].stopped and info["num_steps"] == 3
+
+
+def test_discrete_navigator_truncates_at_the_lowlevel_budget(open_sim):
+    env = make_env(open_sim, EnvConfig(navigator="dn", max_lowlevel_steps=10))
+    env.reset(options={"episode_id": 1})
+    _, _, terminated, truncated, info = env.step(WaypointAction.from_polar(4.0, 0.0))
+    assert (terminated, truncated) == (False, True)
+    assert len(info["trajectory"].actions) == 10
+
+
+def test_unknown_episode_and_bad_action_raise(open_sim):
+    env = make_env(open_sim)
+    with pytest.raises(KeyError, match="episode_id 99"):
+        env.reset(options={"episode_id": 99})
+    env.reset()
+    with pytest.raises(TypeError, match="WaypointAction"):
+        env.step(3)
+    with pytest.raises(ValueError, match="navigator"):
+        make_env(open_sim, EnvConfig(navigator="teleport"))
+
+
+def test_observations_shapes_dtypes_ranges(open_sim):
+    env = make_env(open_sim)
+    obs, info = env.reset(options={"episode_id": 1})
+    size = worlds.TINY_SIM.rgb_size
+    assert obs["rgb"].shape == (12, size, size, 3) and obs["rgb"].dtype == np.uint8
+    assert obs["depth"].shape == (12, size, size, 1) and obs["depth"].dtype == np.float32
+    assert 0.0 <= obs["depth"].min() and obs["depth"].max() <= 1.0
+    assert obs["instruction"].shape == (200,) and obs["instruction"].dtype == np.int64
+    assert list(obs["instruction"][:5]) == worlds.INSTRUCTION and not obs["instruction"][5:].any()
+    angles = np.arange(12) * math.pi / 6
+    np.testing.assert_allclose(obs["angle_features"], np.stack([np.sin(angles), np.cos(angles)], 1), atol=1e-6)
+    assert obs["prev_action"].dtype == np.float32 and not obs["prev_action"].any()
+    assert obs["prev_frame"].dtype == np.int64 and int(obs["prev_frame"]) == -1
+    assert info["distance_to_goal"] == pytest.approx(5.0, rel=0.03)
+
+    action = WaypointAction.from_frame(1, math.radians(-10), 1.5)
+    obs, *_ = env.step(action)
+    np.testing.assert_allclose(obs["prev_action"], [1.5, math.sin(math.pi / 6), math.cos(math.pi / 6), math.radians(-10)], atol=1e-6)
+    assert int(obs["prev_frame"]) == 1
+
+
+def test_the_panorama_turns_with_the_agent(open_sim):
+    """Frame 3 (90 deg left) after turning 90 deg right equals frame 0 before."""
+    env = make_env(open_sim)
+    before, _ = env.reset(options={"episode_id": 2})  # off-centre, so the views differ
+    after, *_ = env.step(WaypointAction.from_polar(0.0, -math.pi / 2))
+    assert np.abs(after["depth"][3] - before["depth"][0]).mean() < 1e-3
+    assert np.abs(after["depth"][0] - before["depth"][0]).mean() > 1e-2
+
+
+def test_reward_terms_by_hand(open_sim):
+    env = make_env(open_sim)
+    _, info = env.reset(options={"episode_id": 1})
+    d0 = info["distance_to_goal"]
+    _, reward, _, _, info = env.step(WaypointAction.from_polar(1.0, 0.0))
+    d1 = open_sim.geodesic_distance(open_sim.state.position, STRAIGHT.goal_position)
+    assert info["reward_progress"] == pytest.approx(d0 - d1) and info["reward_progress"] == pytest.approx(1.0, abs=0.05)
+    assert info["reward_slack"] == pytest.approx(-0.05 * 1.0 / 0.25)
+    assert info["reward_success"] == 0.0
+    assert reward == pytest.approx(d0 - d1 - 0.2)
+    # STOP about 4 m from the goal: not a success.
+    _, reward, terminated, _, info = env.step(WaypointAction.stop_action())
+    assert terminated and not info["success"]
+    assert (info["reward_success"], info["reward_progress"], info["reward_slack"]) == (0.0, 0.0, -0.05)
+    assert reward == pytest.approx(-0.05)
+    # Walk 2.5 m more, then STOP about 1.5 m away: success.
+    env.reset(options={"episode_id": 1})
+    env.step(WaypointAction.from_polar(3.5, 0.0))
+    _, reward, _, _, info = env.step(WaypointAction.stop_action())
+    assert info["success"] and info["reward_success"] == 2.5 and reward == pytest.approx(2.45)
+
+
+def test_same_seed_same_rollout(open_sim):
+    def rollout(seed):
+        env = make_env(open_sim)
+        agent = RandomWaypointAgent(seed=3, stop_probability=0.1)
+        records = []
+        for k in range(3):
+            obs, _ = env.reset(seed=seed if k == 0 else None)
+            agent.reset(env.episode, env)
+            done = False
+            while not done:
+                obs, reward, terminated, truncated, info = env.step(agent.act(obs))
+                done = terminated or truncated
+            records.append((info["episode_id"], reward, info["trajectory"].to_dict(), obs["rgb"].tobytes()))
+        return records
+
+    assert rollout(5) == rollout(5)
+
+
+def test_episode_order_comes_from_the_seed(open_sim):
+    many = [worlds.episode(i, "open", [0.0, 0.0, 0.0], [0.0, 0.0, -3.0]) for i in range(8)]
+    env = make_env(open_sim, episodes=many)
+
+    def order(seed):
+        ids = [env.reset(seed=seed)[1]["episode_id"]]
+        ids += [env.reset()[1]["episode_id"] for _ in range(7)]
+        return ids
+
+    assert sorted(order(0)) == list(range(8))  # a permutation: every episode once
+    assert order(0) == order(0) and order(0) != order(1)
+
+
+def test_continuous_navigator_records_one_rotation_and_translation(open_sim):
+    env = make_env(open_sim)
+    env.reset(options={"episode_id": 1})
+    _, _, _, _, info = env.step(WaypointAction.from_polar(2.0, math.radians(30)))
+    traj = info["trajectory"]
+    assert traj.commands[0] == MotionCommand("rotate", pytest.approx(30.0))
+    assert traj.commands[1].kind == "translate" and traj.commands[1].amount == pytest.approx(2.0, abs=1e-6)
+    assert len(traj.positions) == 3 and traj.actions == []
+    np.testing.assert_allclose(traj.waypoints[0]["target"], traj.positions[-1], atol=1e-6)
+
+
+def test_lowlevel_env_actions_limit_and_commands(open_sim):
+    env = make_env(open_sim, EnvConfig(max_lowlevel_steps=6), env_class=LowLevelNavEnv)
+    obs, _ = env.reset(options={"episode_id": 1})
+    assert obs["rgb"].shape[0] == 12
+    with pytest.raises(ValueError, match="0..3"):
+        env.step(7)
+    for action in (MOVE_FORWARD, TURN_LEFT, TURN_LEFT, TURN_RIGHT, MOVE_FORWARD):
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert not (terminated or truncated) and info["reward_slack"] == -0.05
+    np.testing.assert_allclose(obs["prev_action"], [0.25, 0.0, 1.0, 0.0], atol=1e-6)
+    traj = info["trajectory"]
+    assert traj.actions == [1, 2, 2, 3, 1]
+    assert [(c.kind, round(c.amount, 6)) for c in traj.commands] == [
+        ("translate", 0.25), ("rotate", 30.0), ("rotate", -15.0), ("translate", 0.25)]
+    *_, truncated, _ = env.step(TURN_RIGHT)
+    assert truncated
+    env.reset(options={"episode_id": 1})
+    *_, terminated, _, _ = env.step(STOP)
+    assert terminated

@@ -1,0 +1,113 @@
+"""Oracle agents that follow the geodesic shortest path (privileged: they read `env.sim`).
+
+- `OracleWaypointAgent("cn")` (oracle-cn): expert waypoints, run by an env with the continuous
+  navigator. `OracleWaypointAgent("dn")` (oracle-dn): the same waypoints with the discrete one.
+  The agent checks that the env's navigator is the one it names.
+- `OracleLowLevelAgent` (oracle-lowlevel): VLN-CE actions in `LowLevelNavEnv`. Each step: STOP
+  when the geodesic distance to the goal is at most `stop_distance` (0.5 m). Otherwise it scores
+  the 0.25 m step along each of the 24 headings reachable by 15-deg turns: the goal's geodesic
+  distance at the step's end, or inf when the straight step leaves the walkable area. It moves
+  forward when the current heading's step gets closer to the goal and is within
+  `keep_heading_margin` (0.02 m) of the best step, else turns one 15-deg step toward the best
+  heading (the shorter way round).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+import numpy as np
+
+from waypoint_vln.agents.expert import ExpertConfig, WaypointExpert
+from waypoint_vln.env.actions import (
+    FORWARD_STEP_M,
+    MOVE_FORWARD,
+    STOP,
+    TURN_LEFT,
+    TURN_RIGHT,
+    TURN_STEP_RAD,
+    WaypointAction,
+)
+from waypoint_vln.sim.agent import SUBSTEP_CELLS
+
+
+def _episode_goal(episode) -> np.ndarray:
+    goal = episode.goal_position
+    if goal is None:
+        raise ValueError(f"oracle agent: episode {episode.episode_id} has no goal (test split?); oracles need goals")
+    return np.asarray(goal, dtype=np.float64)
+
+
+class OracleWaypointAgent:
+    """Expert waypoints for `WaypointNavEnv` with navigator `navigator` ("cn" or "dn")."""
+
+    action_space: Literal["waypoint", "lowlevel"] = "waypoint"
+
+    def __init__(self, navigator: str = "cn", expert: ExpertConfig | None = None) -> None:
+        if navigator not in ("cn", "dn"):
+            raise ValueError(f"OracleWaypointAgent: navigator must be 'cn' or 'dn', got {navigator!r}")
+        self.navigator = navigator
+        self.expert = WaypointExpert(expert)
+        self._env: Any = None
+        self._goal: np.ndarray | None = None
+
+    def reset(self, episode, env) -> None:
+        env_navigator = getattr(env.config, "navigator", None)
+        if env_navigator != self.navigator:
+            raise ValueError(f"oracle-{self.navigator}: the env uses navigator {env_navigator!r}; build it with EnvConfig(navigator={self.navigator!r})")
+        self._env = env
+        self._goal = _episode_goal(episode)
+
+    def act(self, observations: dict) -> WaypointAction:
+        if self._env is None:
+            raise RuntimeError("OracleWaypointAgent.act: call reset(episode, env) first")
+        return self.expert.next_waypoint(self._env.sim, self._goal)
+
+
+class OracleLowLevelAgent:
+    """Greedy descent of the goal's geodesic distance field with VLN-CE actions (`LowLevelNavEnv`)."""
+
+    action_space: Literal["waypoint", "lowlevel"] = "lowlevel"
+
+    def __init__(self, stop_distance: float = 0.5, keep_heading_margin: float = 0.02) -> None:
+        self.stop_distance = stop_distance
+        self.keep_heading_margin = keep_heading_margin
+        self._env: Any = None
+        self._goal: np.ndarray | None = None
+
+    def reset(self, episode, env) -> None:
+        self._env = env
+        self._goal = _episode_goal(episode)
+
+    def act(self, observations: dict) -> int:
+        if self._env is None:
+            raise RuntimeError("OracleLowLevelAgent.act: call reset(episode, env) first")
+        sim = self._env.sim
+        grid = sim.grid
+        position = np.asarray(sim.state.position, dtype=np.float64)
+        here = float(sim.geodesic_distance(position, self._goal))
+        if not math.isfinite(here) or here <= self.stop_distance:
+            return STOP
+        headings = sim.state.heading + np.arange(_NUM_HEADINGS) * TURN_STEP_RAD
+        directions = np.stack([-np.sin(headings), np.zeros(_NUM_HEADINGS), -np.cos(headings)], axis=1)
+        # The sub-steps sim.agent.move_forward takes, so a "free" step never collides.
+        fractions = np.arange(1, _substeps(grid.cell) + 1) / _substeps(grid.cell)
+        samples = position + FORWARD_STEP_M * fractions[None, :, None] * directions[:, None, :]
+        free = grid.is_navigable(samples).all(axis=1)
+        rows, cols = grid.world_to_cell(samples[:, -1])
+        field = sim.geodesic.distance_field(self._goal)
+        values = np.where(free, field[np.clip(rows, 0, field.shape[0] - 1), np.clip(cols, 0, field.shape[1] - 1)], np.inf)
+        best = int(np.argmin(values))
+        if not math.isfinite(values[best]):
+            return TURN_LEFT
+        if values[0] <= values[best] + self.keep_heading_margin and values[0] < here:
+            return MOVE_FORWARD
+        return TURN_LEFT if best <= _NUM_HEADINGS // 2 else TURN_RIGHT
+
+
+_NUM_HEADINGS = round(2 * math.pi / TURN_STEP_RAD)
+
+
+def _substeps(cell: float) -> int:
+    return max(1, math.ceil(FORWARD_STEP_M / (cell * SUBSTEP_CELLS)))

@@ -1,0 +1,262 @@
+"""What the waypoint env and the low-level env share: config, episode selection, simulators,
+observations, reward and the step bookkeeping (gymnasium-style reset / step).
+
+Reward per step (paper): success + progress + slack, each also in `info`:
+- `reward_success`: `success_reward` (2.5) when STOP is called with geodesic distance to the goal
+  < `success_distance` (3.0 m), else 0.
+- `reward_progress`: decrease in geodesic distance to the goal over the step (metres; 0 on STOP
+  and when a distance is not finite).
+- `reward_slack`: `slack_reward` (-0.05) x (predicted distance / 0.25 m) for a waypoint;
+  `slack_reward` for STOP and for every low-level action (see the subclasses).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from waypoint_vln import seeding
+from waypoint_vln.env.actions import FRAME_SPACING_RAD, NUM_FRAMES
+from waypoint_vln.env.records import Trajectory
+
+if TYPE_CHECKING:
+    from waypoint_vln.data.episodes import Episode
+    from waypoint_vln.sim.simulator import SimConfig, Simulator
+
+
+class EnvStateError(RuntimeError):
+    """`step` was called before `reset` or after the episode ended."""
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings of `WaypointNavEnv` / `LowLevelNavEnv` (units: metres, steps)."""
+
+    navigator: str = "cn"
+    """Waypoint navigator: "cn" (continuous: turn, then move straight) or "dn" (discrete VLN-CE actions)."""
+    allow_sliding: bool = False
+    """Slide along obstacles on collision. VLN-CE trains with sliding off and evaluates with it on."""
+    max_waypoint_steps: int = 200
+    """Waypoint steps per episode before truncation (WaypointNavEnv)."""
+    max_lowlevel_steps: int = 500
+    """Low-level actions per episode before truncation (LowLevelNavEnv and the discrete navigator)."""
+    success_distance: float = 3.0
+    """STOP counts as success when the geodesic distance to the goal is below this (metres)."""
+    success_reward: float = 2.5
+    """Reward for a successful STOP."""
+    slack_reward: float = -0.05
+    """Slack reward per 0.25 m of predicted waypoint distance, and per STOP / low-level action."""
+    slack_distance_unit: float = 0.25
+    """Distance (metres) that costs one `slack_reward`."""
+    rgb_size: int = 64
+    """Side of each square RGB frame (pixels); overrides the simulator config."""
+    depth_size: int = 64
+    """Side of each square depth frame (pixels); overrides the simulator config."""
+    instruction_length: int = 200
+    """Token ids per instruction (padded with 0 / truncated)."""
+    dn_arrival_tolerance: float = 0.13
+    """Discrete navigator: a waypoint is reached within this distance (metres, dead-reckoned)."""
+    dn_max_actions: int = 200
+    """Discrete navigator: at most this many low-level actions per waypoint."""
+
+    def validate(self) -> None:
+        if self.navigator not in ("cn", "dn"):
+            raise ValueError(f"EnvConfig.navigator: expected 'cn' or 'dn', got {self.navigator!r}")
+        for name in ("max_waypoint_steps", "max_lowlevel_steps", "rgb_size", "depth_size", "instruction_length", "dn_max_actions"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"EnvConfig.{name}: must be >= 1, got {getattr(self, name)!r}")
+        for name in ("success_distance", "slack_distance_unit", "dn_arrival_tolerance"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"EnvConfig.{name}: must be > 0, got {getattr(self, name)!r}")
+
+
+ANGLE_FEATURES = np.stack(
+    [np.sin(np.arange(NUM_FRAMES) * FRAME_SPACING_RAD), np.cos(np.arange(NUM_FRAMES) * FRAME_SPACING_RAD)], axis=1
+).astype(np.float32)
+"""(sin, cos) of each panorama frame's angle i * 30 deg, float32[12, 2]."""
+
+
+def _episode_key(episode_id: Any) -> str:
+    return str(episode_id)
+
+
+class NavEnvBase:
+    """Episodes over cached simulators; subclasses define the action (`_execute`) and the limit.
+
+    episodes: the episode source (a list of `Episode`). Scenes come from `sim_factory(scene_id)`
+    when given, else `Simulator.from_scene_file(scenes_dir / scene_id, sim_config)`; one simulator
+    per scene, loaded lazily and cached. rng: the env's Generator (episode order); `reset(seed=s)`
+    replaces it by `seeding.rng(s)`. `options={"episode_id": id}` picks an episode; otherwise the
+    env walks a random permutation of its episodes drawn from its rng, drawing a new one when done.
+    `env.sim` and `env.episode` are the current simulator and episode (privileged agents only).
+    """
+
+    def __init__(
+        self,
+        config: EnvConfig,
+        episodes: Sequence[Episode],
+        scenes_dir: str | Path | None = None,
+        sim_config: SimConfig | None = None,
+        rng: np.random.Generator | None = None,
+        sim_factory: Callable[[str], Simulator] | None = None,
+    ) -> None:
+        config.validate()
+        if len(episodes) == 0:
+            raise ValueError("env: the episode list is empty; load a split with episodes")
+        if sim_factory is None and scenes_dir is None:
+            raise ValueError("env: give scenes_dir (the split's scenes folder) or a sim_factory")
+        self.config = config
+        self.episodes = list(episodes)
+        self._index_of = {_episode_key(e.episode_id): i for i, e in enumerate(self.episodes)}
+        self._scenes_dir = None if scenes_dir is None else Path(scenes_dir)
+        self._sim_config = sim_config
+        self._sim_factory = sim_factory
+        self._rng = rng if rng is not None else seeding.rng(0)
+        self._order: list[int] = []
+        self._sims: dict[str, Simulator] = {}
+        self.sim: Simulator | None = None
+        self.episode: Episode | None = None
+        self.trajectory: Trajectory | None = None
+        self._running = False
+
+    # ----------------------------------------------------------------- simulators and episodes
+    def _simulator(self, scene_id: str) -> Simulator:
+        sim = self._sims.get(scene_id)
+        if sim is None:
+            if self._sim_factory is not None:
+                sim = self._sim_factory(scene_id)
+            else:
+                from dataclasses import replace
+
+                from waypoint_vln.sim.simulator import SimConfig, Simulator
+
+                path = self._scenes_dir / scene_id
+                if not path.exists():
+                    raise FileNotFoundError(f"{path}: scene of episode scene_id {scene_id!r} not found under {self._scenes_dir}")
+                sim_config = replace(self._sim_config or SimConfig(), rgb_size=self.config.rgb_size, depth_size=self.config.depth_size)
+                sim = Simulator.from_scene_file(path, sim_config)
+            self._sims[scene_id] = sim
+        return sim
+
+    def _select_episode(self, options: dict | None) -> Episode:
+        if options and "episode_id" in options:
+            key = _episode_key(options["episode_id"])
+            if key not in self._index_of:
+                raise KeyError(f"env.reset: episode_id {options['episode_id']!r} is not in this env's {len(self.episodes)} episodes")
+            return self.episodes[self._index_of[key]]
+        if not self._order:
+            self._order = list(self._rng.permutation(len(self.episodes)))[::-1]
+        return self.episodes[int(self._order.pop())]
+
+    @property
+    def goal(self) -> np.ndarray | None:
+        """Goal position of the current episode (world metres), None when it has no goal."""
+        if self.episode is None or not self.episode.goals:
+            return None
+        return np.asarray(self.episode.goal_position, dtype=np.float64)
+
+    def distance_to_goal(self) -> float:
+        """Geodesic distance from the agent to the goal (metres); nan without a goal, inf if unreachable."""
+        goal = self.goal
+        if goal is None:
+            return math.nan
+        return float(self.sim.geodesic_distance(self.sim.state.position, goal))
+
+    # ----------------------------------------------------------------- gymnasium-style API
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        """Start an episode; returns (observations, info)."""
+        if seed is not None:
+            self._rng = seeding.rng(seed)
+            self._order = []
+        episode = self._select_episode(options)
+        self.episode = episode
+        self.sim = self._simulator(episode.scene_id)
+        self.sim.set_state(np.asarray(episode.start_position, dtype=np.float64), float(episode.start_heading))
+        self.trajectory = Trajectory()
+        self.trajectory.add_pose(self.sim.state.position, self.sim.state.heading)
+        self.num_steps = 0
+        self._reset_previous_action()
+        self._tokens = self._instruction_tokens(episode)
+        self._distance = self.distance_to_goal()
+        self._running = True
+        info = self._info(0.0, 0.0, 0.0, success=False, collided=False)
+        return self._observe(), info
+
+    def step(self, action) -> tuple[dict, float, bool, bool, dict]:
+        """Apply `action`; returns (observations, reward, terminated, truncated, info)."""
+        if not self._running:
+            what = "reset() has not been called" if self.episode is None else "the episode has ended"
+            raise EnvStateError(f"env.step: {what}; call env.reset() first")
+        stop, slack_units, collided = self._execute(action)
+        self.num_steps += 1
+        cfg = self.config
+        distance = self.distance_to_goal()
+        if stop:
+            self.trajectory.stopped = True
+            success = bool(distance < cfg.success_distance)
+            r_success, r_progress, r_slack = (cfg.success_reward if success else 0.0), 0.0, cfg.slack_reward
+        else:
+            success = False
+            finite = math.isfinite(distance) and math.isfinite(self._distance)
+            r_success, r_progress, r_slack = 0.0, (self._distance - distance if finite else 0.0), cfg.slack_reward * slack_units
+        self._distance = distance
+        terminated = stop
+        truncated = (not stop) and self._limit_reached()
+        self._running = not (terminated or truncated)
+        reward = float(r_success + r_progress + r_slack)
+        return self._observe(), reward, terminated, truncated, self._info(r_success, r_progress, r_slack, success, collided)
+
+    def close(self) -> None:
+        self._sims.clear()
+        self.sim = None
+
+    # ----------------------------------------------------------------- helpers
+    def _instruction_tokens(self, episode: Episode) -> np.ndarray:
+        n = self.config.instruction_length
+        tokens = np.zeros(n, dtype=np.int64)
+        ids = list(episode.instruction.instruction_tokens)[:n]
+        tokens[: len(ids)] = ids
+        return tokens
+
+    def _observe(self) -> dict:
+        frames = self.sim.observe()
+        return {
+            "rgb": frames["rgb"],
+            "depth": frames["depth"],
+            "instruction": self._tokens.copy(),
+            "angle_features": ANGLE_FEATURES.copy(),
+            "prev_action": self._prev_action.copy(),
+            "prev_frame": np.array(self._prev_frame, dtype=np.int64),
+        }
+
+    def _reset_previous_action(self) -> None:
+        self._prev_action = np.zeros(4, dtype=np.float32)
+        self._prev_frame = -1
+
+    def _info(self, r_success: float, r_progress: float, r_slack: float, success: bool, collided: bool) -> dict:
+        return {
+            "episode_id": self.episode.episode_id,
+            "scene_id": self.episode.scene_id,
+            "distance_to_goal": self._distance,
+            "reward_success": float(r_success),
+            "reward_progress": float(r_progress),
+            "reward_slack": float(r_slack),
+            "success": success,
+            "collided": collided,
+            "num_steps": self.num_steps,
+            "num_lowlevel_actions": len(self.trajectory.actions),
+            "trajectory": self.trajectory,
+        }
+
+    # ----------------------------------------------------------------- subclass hooks
+    def _execute(self, action) -> tuple[bool, float, bool]:
+        """Carry out `action`; returns (stop, slack units, collided)."""
+        raise NotImplementedError
+
+    def _limit_reached(self) -> bool:
+        raise NotImplementedError
