@@ -71,18 +71,17 @@ class WaypointExpert:
         self.config = config or ExpertConfig()
         self.config.validate()
 
-    def lookahead_point(self, sim: Simulator, goal, max_distance: float | None = None) -> np.ndarray | None:
-        """The farthest line-of-sight point of the shortest path within `max_distance` (default
-        `max_r`) of the agent; None when the goal is unreachable."""
+    def lookahead_point(self, sim: Simulator, goal) -> np.ndarray | None:
+        """The farthest line-of-sight point of the shortest path within `max_r` of the agent;
+        None when the goal is unreachable."""
         position = np.asarray(sim.state.position, dtype=np.float64)
         path = np.asarray(sim.shortest_path(position, np.asarray(goal, dtype=np.float64)), dtype=np.float64)
         if path.ndim != 2 or len(path) == 0:
             return None
         if len(path) == 1:
             return path[0]
-        radius = self.config.max_r if max_distance is None else max_distance
         candidates = densify(path, self.config.sample_spacing)
-        within = np.flatnonzero(np.linalg.norm(candidates - position, axis=1) <= radius)
+        within = np.flatnonzero(np.linalg.norm(candidates - position, axis=1) <= self.config.max_r)
         for i in within[::-1]:
             if i > 0 and sim.grid.segment_is_walkable(position, candidates[i]):
                 return candidates[i]

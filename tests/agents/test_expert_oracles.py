@@ -1,0 +1,101 @@
+"""Waypoint expert and oracles: line-of-sight waypoints, and oracles that reach the goal."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import worlds
+
+from waypoint_vln.agents.expert import ExpertConfig, WaypointExpert
+from waypoint_vln.agents.oracle import OracleLowLevelAgent, OracleWaypointAgent
+from waypoint_vln.env.actions import FRAME_SPACING_RAD, STOP
+from waypoint_vln.env.lowlevel_env import LowLevelNavEnv
+from waypoint_vln.env.waypoint_env import EnvConfig, WaypointNavEnv
+from waypoint_vln.sim.agent import forward_vector
+from waypoint_vln.sim.procgen import generate_house
+
+
+@pytest.fixture(scope="module")
+def house():
+    sim = worlds.simulator(generate_house(3))
+    return sim, worlds.sampled_episodes(sim, "house", 4, seed=0)
+
+
+@pytest.fixture(scope="module")
+def pillar():
+    return worlds.simulator(worlds.room_with_pillar())
+
+
+def test_expert_waypoint_is_in_line_of_sight_and_in_range(pillar):
+    goal = np.array([3.0, 0.0, 0.0])
+    pillar.set_state([-3.0, 0.0, 0.0], -math.pi / 2)  # facing +x, the pillar in between
+    action = WaypointExpert().next_waypoint(pillar, goal)
+    assert not action.stop and 0.25 <= action.r <= 4.0
+    frame, offset = action.decomposed()
+    assert abs(offset) <= math.radians(15) + 1e-9
+    assert math.isclose(math.remainder(frame * FRAME_SPACING_RAD + offset - action.theta, 2 * math.pi), 0.0, abs_tol=1e-9)
+    state = pillar.state
+    target = state.position + action.r * forward_vector(state.heading + action.theta)
+    assert pillar.grid.segment_is_walkable(state.position, target)
+    assert abs(action.theta) > math.radians(5)  # it must veer round the pillar
+
+
+def test_expert_stops_near_the_goal_and_hpn_steps_are_fixed(pillar):
+    goal = np.array([3.0, 0.0, 3.0])
+    pillar.set_state([3.0, 0.0, 2.7], 0.0)
+    assert WaypointExpert().next_waypoint(pillar, goal).stop
+    pillar.set_state([-3.0, 0.0, -3.0], 0.0)
+    hpn = WaypointExpert(ExpertConfig(step=0.25)).next_waypoint(pillar, goal)
+    assert not hpn.stop and hpn.r == 0.25
+    with pytest.raises(ValueError, match="min_r"):
+        ExpertConfig(min_r=2.0, max_r=1.0).validate()
+
+
+def run_episode(env, agent, episode_id):
+    obs, _ = env.reset(options={"episode_id": episode_id})
+    agent.reset(env.episode, env)
+    while True:
+        obs, _, terminated, truncated, info = env.step(agent.act(obs))
+        if terminated or truncated:
+            return info
+
+
+@pytest.mark.parametrize("navigator,sliding", [("cn", False), ("cn", True), ("dn", True)])
+def test_waypoint_oracles_succeed_on_generated_house(house, navigator, sliding):
+    sim, episodes = house
+    env = WaypointNavEnv(EnvConfig(navigator=navigator, allow_sliding=sliding), episodes, sim_factory=lambda s: sim)
+    agent = OracleWaypointAgent(navigator)
+    for ep in episodes:
+        info = run_episode(env, agent, ep.episode_id)
+        assert info["success"], (ep.episode_id, info["distance_to_goal"])
+        assert info["distance_to_goal"] <= 0.5 + 0.13
+        if navigator == "cn":
+            assert info["trajectory"].collisions == 0
+            # Oracle path no longer than the geodesic plus a little (grid rounding).
+            geodesic = sim.geodesic_distance(ep.start_position, ep.goal_position)
+            assert info["trajectory"].path_length <= geodesic * 1.05 + 0.1
+
+
+def test_lowlevel_oracle_succeeds_without_sliding(house):
+    sim, episodes = house
+    env = LowLevelNavEnv(EnvConfig(allow_sliding=False), episodes, sim_factory=lambda s: sim)
+    agent = OracleLowLevelAgent()
+    for ep in episodes:
+        info = run_episode(env, agent, ep.episode_id)
+        assert info["success"] and info["trajectory"].collisions == 0
+        assert info["num_lowlevel_actions"] < 500
+
+
+def test_oracles_refuse_wrong_navigator_and_missing_goal(house):
+    sim, episodes = house
+    env = WaypointNavEnv(EnvConfig(navigator="cn"), episodes, sim_factory=lambda s: sim)
+    env.reset()
+    with pytest.raises(ValueError, match="navigator='dn'"):
+        OracleWaypointAgent("dn").reset(env.episode, env)
+    no_goal = worlds.episode(9, "house", episodes[0].start_position, episodes[0].goal_position)
+    no_goal.goals = []
+    with pytest.raises(ValueError, match="no goal"):
+        OracleWaypointAgent("cn").reset(no_goal, env)
+    assert OracleLowLevelAgent.action_space == "lowlevel" and STOP == 0
