@@ -1,0 +1,391 @@
+"""The Waypoint Prediction Network (WPN) and its HPN variants (DESIGN.md section 1).
+
+Per step and env (shapes per env; `N` envs are batched):
+
+    V, D   = RGB / depth encoder maps of the 12 frames        [12, Cv, i, j], [12, Cd, k, l]
+    C      = mean-pooled [V, D] of the previous step's chosen frame (zeros at an episode start)
+    h_vis  = GRU([mean over frames of relu(W mean-pooled V), relu(W C), a_{t-1}], h_vis)
+    S      = BiLSTM(GloVe(instruction))                         [L, Ds] (+ token mask)
+    S_hat  = Attn(S, h_vis)                                     (padding masked with -inf)
+    V_hat  = spatial Attn of S_hat over each frame's RGB map    [12, rgb_feature_size]
+    D_hat  = same over each depth map                           [12, depth_feature_size]
+    I      = [V_hat, D_hat, P]  (P = sin, cos of the frame angle) [12, F]
+    X      = Attn(I, S_hat)                                     [F]
+    h_a    = GRU([X, S_hat, h_vis, a_{t-1}], h_a)               [H]
+    Pano   = softmax([I . W h_a (12 logits), w_s . h_a + b_s (STOP)])
+    Offset_i, Dist_i from [I_i, h_a];  value = w_v . h_a + b_v
+
+Recurrent state, one flat float tensor [N, state_size]: [h_vis (H), h_a (H), pooled RGB
+features of the current step's 12 frames (12 * Cv), pooled depth features (12 * Cd)]; the
+pooled features become the next step's context C. `masks` (1 = the step continues the previous
+step's episode, 0 = first step of an episode) zero the whole state before it is used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+from torch.nn import functional as F
+
+from waypoint_vln.models.attention import Attention, scaled_dot_attention
+from waypoint_vln.models.distributions import NUM_FRAMES, WaypointActionBatch, WaypointDistribution
+from waypoint_vln.models.encoders import (
+    CompactEncoder,
+    DDPPODepthEncoder,
+    ResNet18Encoder,
+    freeze,
+    load_ddppo_depth_weights,
+    load_resnet18_weights,
+)
+from waypoint_vln.models.heads import HEAD_KINDS, ComponentHead
+from waypoint_vln.models.instruction import InstructionEncoder
+
+PREV_ACTION_SIZE = 4
+"""a_{t-1} = [r (m), sin theta_D, cos theta_D, offset (rad)]."""
+ANGLE_FEATURE_SIZE = 2
+"""P = [sin, cos] of the frame angle i * 30 deg."""
+ENCODERS = ("compact", "resnet")
+
+
+class ModelConfigError(ValueError):
+    """A model config value is invalid; the message names the field and the fix."""
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """The waypoint policy: action space (variant), encoders and layer sizes. YAML key `model`."""
+
+    distance: str = "continuous"
+    """Distance head: `continuous` (truncated Gaussian on [min_distance, max_distance] m),
+    `discrete` (softmax over `distance_bins` values from min_bin_distance to max_bin_distance)
+    or `none` (always `fixed_distance`: the heading prediction network, HPN)."""
+    offset: str = "continuous"
+    """Offset head: `continuous` (truncated Gaussian on [-max_offset_deg, max_offset_deg]),
+    `discrete` (softmax over `offset_bins` evenly spaced offsets in that range) or `none` (0)."""
+    encoder: str = "compact"
+    """`compact` (small trainable CNN pair, the CPU default) or `resnet` (ImageNet ResNet-18 for
+    RGB and the DD-PPO ResNet-50 for depth, as in the paper)."""
+    rgb_size: int = 48
+    """Side (pixels) of the square RGB frames the model expects (paper: 224)."""
+    depth_size: int = 48
+    """Side (pixels) of the square depth frames the model expects (paper: 256)."""
+    compact_channels: list[int] = field(default_factory=lambda: [8, 16, 32])
+    """Output channels of the compact encoder's conv layers (3x3, stride 2 each)."""
+    rgb_weights: str | None = None
+    """Path of a torchvision resnet18 state dict for the RGB encoder (`resnet` only; None = random init)."""
+    depth_weights: str | None = None
+    """Path of a habitat DD-PPO checkpoint for the depth encoder (`resnet` only; None = random init)."""
+    freeze_encoders: bool = False
+    """Freeze both visual encoders (no gradients, eval-mode normalisation); the paper freezes them."""
+    freeze_embeddings: bool = True
+    """Keep the GloVe embedding matrix fixed."""
+    instruction_hidden_size: int = 64
+    """BiLSTM hidden size per direction; token states S have twice this size."""
+    hidden_size: int = 128
+    """Size of both GRU states (h_vis and h_a)."""
+    attention_size: int = 64
+    """Query / key size of every attention."""
+    rgb_feature_size: int = 64
+    """Size of each frame's spatially attended RGB feature V_hat."""
+    depth_feature_size: int = 32
+    """Size of each frame's spatially attended depth feature D_hat."""
+    summary_size: int = 64
+    """Size of the projected, frame-averaged RGB summary fed to the visual history GRU."""
+    context_size: int = 64
+    """Size of the projected previous-frame context C fed to the visual history GRU."""
+    max_offset_deg: float = 15.0
+    """Offsets lie in [-max_offset_deg, max_offset_deg] degrees (half the 30-degree frame spacing)."""
+    min_distance: float = 0.25
+    """Lower bound (m) of the continuous distance."""
+    max_distance: float = 4.0
+    """Upper bound (m) of the continuous distance."""
+    offset_bins: int = 7
+    """Number of discrete offsets (7: -15, -10, ..., 15 degrees)."""
+    distance_bins: int = 6
+    """Number of discrete distances (6: 0.25, 0.75, ..., 2.75 m)."""
+    min_bin_distance: float = 0.25
+    """Smallest discrete distance (m)."""
+    max_bin_distance: float = 2.75
+    """Largest discrete distance (m)."""
+    fixed_distance: float = 0.25
+    """The distance (m) of `distance: none` (HPN)."""
+    min_offset_sigma_deg: float = 0.5
+    """Floor (degrees) added to the continuous offset sigma."""
+    min_distance_sigma: float = 0.02
+    """Floor (m) added to the continuous distance sigma."""
+
+    @property
+    def kind(self) -> str:
+        """`hpn` when the distance is fixed, else `wpn`."""
+        return "hpn" if self.distance == "none" else "wpn"
+
+    @property
+    def offset_values(self) -> list[float]:
+        """Discrete offset bins in radians."""
+        m = math.radians(self.max_offset_deg)
+        return [float(v) for v in np.linspace(-m, m, self.offset_bins)]
+
+    @property
+    def distance_values(self) -> list[float]:
+        """Discrete distance bins in metres."""
+        return [float(v) for v in np.linspace(self.min_bin_distance, self.max_bin_distance, self.distance_bins)]
+
+    def validate(self) -> None:
+        for name in ("distance", "offset"):
+            if getattr(self, name) not in HEAD_KINDS:
+                raise ModelConfigError(f"model.{name}: {getattr(self, name)!r} is not one of {', '.join(HEAD_KINDS)}")
+        if self.encoder not in ENCODERS:
+            raise ModelConfigError(f"model.encoder: {self.encoder!r} is not one of {', '.join(ENCODERS)}")
+        for name in ("rgb_size", "depth_size", "instruction_hidden_size", "hidden_size", "attention_size",
+                     "rgb_feature_size", "depth_feature_size", "summary_size", "context_size"):
+            if getattr(self, name) <= 0:
+                raise ModelConfigError(f"model.{name}: must be > 0, got {getattr(self, name)}")
+        if not self.compact_channels or any(c <= 0 for c in self.compact_channels):
+            raise ModelConfigError(f"model.compact_channels: need positive channel counts, got {self.compact_channels}")
+        if self.encoder == "resnet" and self.depth_size < 64:
+            raise ModelConfigError(f"model.depth_size: the DD-PPO ResNet-50 needs >= 64 px, got {self.depth_size}")
+        if self.encoder == "compact" and (self.rgb_weights or self.depth_weights):
+            raise ModelConfigError("model.rgb_weights / depth_weights: pretrained weights need `encoder: resnet`")
+        if not 0.0 < self.max_offset_deg <= 180.0:
+            raise ModelConfigError(f"model.max_offset_deg: must be in (0, 180], got {self.max_offset_deg}")
+        if not 0.0 <= self.min_distance < self.max_distance:
+            raise ModelConfigError(f"model.min_distance / max_distance: need 0 <= min < max, got {self.min_distance}, {self.max_distance}")
+        if self.offset_bins < 2 or self.distance_bins < 2:
+            raise ModelConfigError("model.offset_bins / distance_bins: need at least 2 bins")
+        if not 0.0 <= self.min_bin_distance < self.max_bin_distance:
+            raise ModelConfigError(f"model.min_bin_distance / max_bin_distance: need 0 <= min < max, got {self.min_bin_distance}, {self.max_bin_distance}")
+        if self.fixed_distance <= 0:
+            raise ModelConfigError(f"model.fixed_distance: must be > 0, got {self.fixed_distance}")
+        if self.min_offset_sigma_deg <= 0 or self.min_distance_sigma <= 0:
+            raise ModelConfigError("model.min_offset_sigma_deg / min_distance_sigma: sigma floors must be > 0")
+
+
+class PolicyOutput(NamedTuple):
+    distribution: WaypointDistribution
+    value: Tensor
+    rnn_states: Tensor
+
+
+OBS_KEYS = ("instruction", "angle_features", "prev_action", "prev_frame")
+FEATURE_KEYS = ("rgb_features", "depth_features")
+
+
+def batch_observations(observations: list[dict], device: torch.device | str = "cpu") -> dict[str, Tensor]:
+    """Stack per-env observation dicts (numpy or tensors) into batched tensors [N, ...]."""
+    if not observations:
+        raise ValueError("batch_observations: no observations")
+    return {key: torch.as_tensor(np.stack([np.asarray(o[key]) for o in observations])).to(device) for key in observations[0]}
+
+
+def _build_encoders(config: ModelConfig) -> tuple[nn.Module, nn.Module]:
+    if config.encoder == "compact":
+        rgb, depth = CompactEncoder("rgb", config.compact_channels), CompactEncoder("depth", config.compact_channels)
+    else:
+        rgb, depth = ResNet18Encoder(), DDPPODepthEncoder(config.depth_size)
+        if config.rgb_weights:
+            load_resnet18_weights(rgb, config.rgb_weights)
+        if config.depth_weights:
+            load_ddppo_depth_weights(depth, config.depth_weights)
+    if config.freeze_encoders:
+        freeze(rgb), freeze(depth)
+    return rgb, depth
+
+
+class _SpatialAttention(nn.Module):
+    """Attention of a query over the positions of each frame's feature map (1x1-conv keys / values)."""
+
+    def __init__(self, channels: int, attention_size: int, value_size: int):
+        super().__init__()
+        self.key = nn.Linear(channels, attention_size)
+        self.value = nn.Linear(channels, value_size)
+
+    def project(self, maps: Tensor) -> tuple[Tensor, Tensor]:
+        """maps [B, 12, C, h, w] -> keys [B, 12, hw, A], values [B, 12, hw, v]."""
+        positions = maps.flatten(-2).transpose(-1, -2)
+        return self.key(positions), self.value(positions)
+
+    @staticmethod
+    def attend(query: Tensor, keys: Tensor, values: Tensor) -> Tensor:
+        """query [N, A], keys [N, 12, hw, A] -> [N, 12, v]."""
+        n, frames = keys.shape[:2]
+        q = query.unsqueeze(1).expand(n, frames, query.shape[-1]).reshape(n * frames, -1)
+        out, _ = scaled_dot_attention(q, keys.flatten(0, 1), values.flatten(0, 1))
+        return out.view(n, frames, -1)
+
+
+class WaypointPolicy(nn.Module):
+    """WPN / HPN policy with value head. `embeddings` [V, 50]: the GloVe matrix (row 0 = PAD)."""
+
+    def __init__(self, config: ModelConfig, embeddings: Tensor | np.ndarray):
+        super().__init__()
+        config.validate()
+        self.config = config
+        self.rgb_encoder, self.depth_encoder = _build_encoders(config)
+        cv, cd = self.rgb_encoder.out_channels, self.depth_encoder.out_channels
+        self.rgb_channels, self.depth_channels = cv, cd
+        self.instruction_encoder = InstructionEncoder(embeddings, config.instruction_hidden_size, config.freeze_embeddings)
+        ds, h, a = self.instruction_encoder.output_size, config.hidden_size, config.attention_size
+
+        self.rgb_summary = nn.Linear(cv, config.summary_size)
+        self.context = nn.Linear(cv + cd, config.context_size)
+        self.visual_gru = nn.GRUCell(config.summary_size + config.context_size + PREV_ACTION_SIZE, h)
+        self.instruction_attention = Attention(h, ds, a)
+        self.spatial_query = nn.Linear(ds, a)
+        self.rgb_spatial = _SpatialAttention(cv, a, config.rgb_feature_size)
+        self.depth_spatial = _SpatialAttention(cd, a, config.depth_feature_size)
+        frame_size = config.rgb_feature_size + config.depth_feature_size + ANGLE_FEATURE_SIZE
+        self.frame_size = frame_size
+        self.pano_attention = Attention(ds, frame_size, a)
+        self.action_gru = nn.GRUCell(frame_size + ds + h + PREV_ACTION_SIZE, h)
+        self.frame_query = nn.Linear(h, frame_size)
+        self.stop_logit = nn.Linear(h, 1)
+        head_in = frame_size + h
+        self.offset_head = ComponentHead(
+            config.offset, head_in, squash="tanh", low=-math.radians(config.max_offset_deg),
+            high=math.radians(config.max_offset_deg), bins=config.offset_values, fixed=0.0,
+            min_sigma=math.radians(config.min_offset_sigma_deg))
+        self.distance_head = ComponentHead(
+            config.distance, head_in, squash="sigmoid", low=config.min_distance, high=config.max_distance,
+            bins=config.distance_values, fixed=config.fixed_distance, min_sigma=config.min_distance_sigma)
+        self.value_head = nn.Linear(h, 1)
+
+    # ---- recurrent state -------------------------------------------------------------------
+    @property
+    def state_size(self) -> int:
+        return 2 * self.config.hidden_size + NUM_FRAMES * (self.rgb_channels + self.depth_channels)
+
+    def initial_state(self, num_envs: int, device: torch.device | str = "cpu") -> Tensor:
+        """Zero recurrent state [num_envs, state_size]."""
+        return torch.zeros(num_envs, self.state_size, device=device)
+
+    def _split_state(self, states: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        if states.dim() != 2 or states.shape[1] != self.state_size:
+            raise ValueError(f"rnn_states: expected [N, {self.state_size}], got {tuple(states.shape)} (use initial_state(N))")
+        h = self.config.hidden_size
+        n = states.shape[0]
+        h_vis, h_a, rest = states.split([h, h, states.shape[1] - 2 * h], dim=1)
+        prev_rgb, prev_depth = rest.split([NUM_FRAMES * self.rgb_channels, NUM_FRAMES * self.depth_channels], dim=1)
+        return h_vis, h_a, prev_rgb.reshape(n, NUM_FRAMES, -1), prev_depth.reshape(n, NUM_FRAMES, -1)
+
+    def train(self, mode: bool = True) -> WaypointPolicy:
+        super().train(mode)
+        if self.config.freeze_encoders:
+            self.rgb_encoder.eval(), self.depth_encoder.eval()
+        return self
+
+    # ---- observations ------------------------------------------------------------------------
+    def _check_frames(self, obs: dict[str, Tensor], key: str, size: int, channels: int) -> None:
+        x = obs[key]
+        if x.dim() < 5 or x.shape[-4] != NUM_FRAMES or x.shape[-1] != channels:
+            raise ValueError(f"observation {key!r}: expected [..., {NUM_FRAMES}, H, W, {channels}], got {tuple(x.shape)}")
+        if tuple(x.shape[-3:-1]) != (size, size):
+            raise ValueError(
+                f"observation {key!r} is {x.shape[-3]}x{x.shape[-2]} px but model.{key}_size is {size}: "
+                f"render the env at {size}x{size} or set model.{key}_size")
+
+    def encode(self, obs: dict[str, Tensor]) -> dict[str, Tensor]:
+        """Visual feature maps of `rgb` / `depth` [..., 12, H, W, c] -> `rgb_features`
+        [..., 12, Cv, i, j] and `depth_features` [..., 12, Cd, k, l]. With frozen encoders a
+        rollout can store these instead of images and pass them to `forward` in their place."""
+        for key in ("rgb", "depth"):
+            if key not in obs:
+                raise KeyError(f"observation {key!r} missing (needed unless {key}_features is given)")
+        self._check_frames(obs, "rgb", self.config.rgb_size, 3)
+        self._check_frames(obs, "depth", self.config.depth_size, 1)
+        out = {}
+        for key, encoder in (("rgb", self.rgb_encoder), ("depth", self.depth_encoder)):
+            x = obs[key]
+            maps = encoder(x.reshape(-1, *x.shape[-3:]))
+            out[f"{key}_features"] = maps.view(*x.shape[:-3], *maps.shape[1:])
+        return out
+
+    def _features(self, obs: dict[str, Tensor]) -> dict[str, Tensor]:
+        missing = [k for k in OBS_KEYS if k not in obs]
+        if missing:
+            raise KeyError(f"observations missing {missing} (expected the WaypointNavEnv keys)")
+        if all(k in obs for k in FEATURE_KEYS):
+            return {k: obs[k] for k in FEATURE_KEYS}
+        return self.encode(obs)
+
+    # ---- forward -----------------------------------------------------------------------------
+    def forward(self, obs: dict[str, Tensor], rnn_states: Tensor, masks: Tensor) -> PolicyOutput:
+        """One step for N envs: obs tensors [N, ...], rnn_states [N, state_size], masks [N].
+
+        Returns (WaypointDistribution with batch [N], value [N], new rnn_states)."""
+        seq = {k: v.unsqueeze(0) for k, v in obs.items()}
+        dist, value, states = self.forward_sequence(seq, rnn_states, masks.reshape(1, -1))
+        return PolicyOutput(dist, value[0], states)
+
+    def forward_sequence(self, obs: dict[str, Tensor], rnn_states: Tensor, masks: Tensor) -> PolicyOutput:
+        """T steps for N envs (the batched update pass): obs tensors [T, N, ...], rnn_states
+        [N, state_size] before step 0, masks [T, N]. Identical to T calls of `forward`.
+
+        Returns (WaypointDistribution with batch [T * N] in time-major order, value [T, N],
+        rnn_states after the last step)."""
+        if masks.dim() != 2:
+            raise ValueError(f"masks: expected [T, N], got {tuple(masks.shape)}")
+        t_len, n = masks.shape
+        feats = self._features(obs)
+        rgb_maps, depth_maps = feats["rgb_features"], feats["depth_features"]
+        dtype = rgb_maps.dtype
+        masks = masks.to(dtype)
+
+        tokens = obs["instruction"].reshape(t_len * n, -1)
+        instr, instr_mask = self.instruction_encoder(tokens)
+        instr_keys = self.instruction_attention.key(instr).view(t_len, n, *instr.shape[1:-1], -1)
+        instr, instr_mask = instr.view(t_len, n, *instr.shape[1:]), instr_mask.view(t_len, n, -1)
+
+        pooled_rgb, pooled_depth = rgb_maps.mean(dim=(-2, -1)), depth_maps.mean(dim=(-2, -1))  # [T, N, 12, C]
+        summary = F.relu(self.rgb_summary(pooled_rgb)).mean(dim=2)
+        rgb_keys, rgb_values = self.rgb_spatial.project(rgb_maps.flatten(0, 1))
+        depth_keys, depth_values = self.depth_spatial.project(depth_maps.flatten(0, 1))
+        rgb_keys, rgb_values, depth_keys, depth_values = (
+            x.view(t_len, n, *x.shape[1:]) for x in (rgb_keys, rgb_values, depth_keys, depth_values))
+        angles = obs["angle_features"].to(dtype)
+        prev_actions = obs["prev_action"].to(dtype)
+        prev_frames = obs["prev_frame"].long()
+
+        h_vis, h_a, prev_rgb, prev_depth = self._split_state(rnn_states)
+        rows = torch.arange(n, device=masks.device)
+        frames_out, hidden_out = [], []
+        for t in range(t_len):
+            m = masks[t].unsqueeze(-1)
+            h_vis, h_a = h_vis * m, h_a * m
+            has_prev = ((prev_frames[t] >= 0) & (masks[t] > 0)).to(dtype).unsqueeze(-1)
+            idx = prev_frames[t].clamp(min=0)
+            ctx = F.relu(self.context(torch.cat([prev_rgb[rows, idx], prev_depth[rows, idx]], dim=-1))) * has_prev
+            h_vis = self.visual_gru(torch.cat([summary[t], ctx, prev_actions[t]], dim=-1), h_vis)
+            s_hat, _ = scaled_dot_attention(self.instruction_attention.query(h_vis), instr_keys[t], instr[t], instr_mask[t])
+            q = self.spatial_query(s_hat)
+            v_hat = _SpatialAttention.attend(q, rgb_keys[t], rgb_values[t])
+            d_hat = _SpatialAttention.attend(q, depth_keys[t], depth_values[t])
+            frames = torch.cat([v_hat, d_hat, angles[t]], dim=-1)  # I_t [N, 12, F]
+            x, _ = self.pano_attention(s_hat, frames)
+            h_a = self.action_gru(torch.cat([x, s_hat, h_vis, prev_actions[t]], dim=-1), h_a)
+            frames_out.append(frames)
+            hidden_out.append(h_a)
+            prev_rgb, prev_depth = pooled_rgb[t], pooled_depth[t]
+
+        frames_all = torch.cat(frames_out)  # [T*N, 12, F]
+        hidden = torch.cat(hidden_out)  # [T*N, H]
+        frame_logits = torch.einsum("bif,bf->bi", frames_all, self.frame_query(hidden))
+        pano_logits = torch.cat([frame_logits, self.stop_logit(hidden)], dim=-1)
+        head_in = torch.cat([frames_all, hidden.unsqueeze(1).expand(-1, NUM_FRAMES, -1)], dim=-1)
+        dist = WaypointDistribution(pano_logits, self.offset_head(head_in), self.distance_head(head_in))
+        value = self.value_head(hidden).view(t_len, n)
+        states = torch.cat([h_vis, h_a, prev_rgb.flatten(1), prev_depth.flatten(1)], dim=1)
+        return PolicyOutput(dist, value, states)
+
+    @torch.no_grad()
+    def act(self, obs: dict[str, Tensor], rnn_states: Tensor, masks: Tensor, deterministic: bool = False,
+            generator: torch.Generator | None = None) -> tuple[WaypointActionBatch, Tensor, Tensor, Tensor]:
+        """Choose actions for N envs: (action, log_prob [N], value [N], new rnn_states).
+        `deterministic` takes the mode of every distribution (evaluation)."""
+        dist, value, states = self(obs, rnn_states, masks)
+        action = dist.mode() if deterministic else dist.sample(generator)
+        return action, dist.log_prob(action), value, states
