@@ -183,3 +183,20 @@ def test_lowlevel_env_actions_limit_and_commands(open_sim):
     env.reset(options={"episode_id": 1})
     *_, terminated, _, _ = env.step(STOP)
     assert terminated
+
+
+def test_scenes_are_loaded_from_scenes_dir_once_at_the_env_resolution(tmp_path):
+    scene_id = "synthetic/open/open.glb"
+    worlds.open_room().save(tmp_path / scene_id)
+    episodes = [worlds.episode(i, scene_id, [0.0, 0.0, 0.0], [0.0, 0.0, -4.0]) for i in range(2)]
+    env = WaypointNavEnv(EnvConfig(rgb_size=8, depth_size=10), episodes, scenes_dir=tmp_path, sim_config=worlds.TINY_SIM)
+    obs, _ = env.reset(options={"episode_id": 0})
+    first_sim = env.sim
+    assert obs["rgb"].shape == (12, 8, 8, 3) and obs["depth"].shape == (12, 10, 10, 1)
+    env.reset(options={"episode_id": 1})
+    assert env.sim is first_sim
+    missing = WaypointNavEnv(EnvConfig(), [worlds.episode(5, "nowhere/x.glb", [0, 0, 0], [0, 0, -1])], scenes_dir=tmp_path)
+    with pytest.raises(FileNotFoundError, match="nowhere/x.glb"):
+        missing.reset()
+    with pytest.raises(ValueError, match="scenes_dir"):
+        WaypointNavEnv(EnvConfig(), episodes)

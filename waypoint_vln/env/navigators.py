@@ -37,6 +37,9 @@ if TYPE_CHECKING:
     from waypoint_vln.sim.simulator import Simulator
 
 _NUM_HEADINGS = round(2 * math.pi / TURN_STEP_RAD)  # 24
+_HEADING_ANGLES = np.arange(_NUM_HEADINGS) * TURN_STEP_RAD
+_STEPS = FORWARD_STEP_M * np.stack([np.cos(_HEADING_ANGLES), np.sin(_HEADING_ANGLES)], axis=1)
+"""The 0.25 m step along each 15-deg heading, in the navigator's local 2-D frame (x ahead, y left)."""
 
 
 def execute_lowlevel(sim: Simulator, action: int, trajectory: Trajectory, allow_sliding: bool) -> bool:
@@ -95,10 +98,7 @@ class DiscreteNavigator:
         gap = float(np.linalg.norm(target - est_position))
         if gap < self.arrival_tolerance:
             return None
-        steps = np.arange(_NUM_HEADINGS)
-        angles = steps * TURN_STEP_RAD
-        ends = est_position[None, :] + FORWARD_STEP_M * np.stack([np.cos(angles), np.sin(angles)], axis=1)
-        dist = np.linalg.norm(ends - target[None, :], axis=1)
+        dist = np.linalg.norm(est_position[None, :] + _STEPS - target[None, :], axis=1)
         best = int(np.argmin(dist))
         if dist[best] >= gap:
             return None
@@ -124,8 +124,7 @@ class DiscreteNavigator:
             collided |= execute_lowlevel(sim, step, trajectory, self.allow_sliding)
             used += 1
             if step == MOVE_FORWARD:
-                angle = heading_steps * TURN_STEP_RAD
-                position = position + FORWARD_STEP_M * np.array([math.cos(angle), math.sin(angle)])
+                position = position + _STEPS[heading_steps]
             else:
                 heading_steps = (heading_steps + (1 if step == TURN_LEFT else -1)) % _NUM_HEADINGS
         bearing_steps = round(wrap_angle(action.theta) / TURN_STEP_RAD) % _NUM_HEADINGS
