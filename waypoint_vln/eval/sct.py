@@ -1,0 +1,389 @@
+"""SCT (success weighted by completion time) and the minimal execution time T by RRT*.
+
+SCT = SR * T / max(C, T) with C the agent's EET and T the least time a point-turn robot with the
+same motion model needs from the start pose to any point within the success radius of the goal
+(geodesic distance strictly < 3.0 m). T is found by RRT* on the walkable grid, adapted as in
+Krantz et al. (2021) and written out in docs/metrics.md:
+
+- a tree node is a state (x, z position, arrival heading); the edge cost from node i to point q is
+  rotation_time(turn from heading_i to the direction of q) + translation_time(|q - p_i|), so the
+  first edge pays the turn away from the episode's start heading;
+- samples are walkable cells of the start's island (a fraction from the goal region), steered to at
+  most `max_edge` = 4.0 m from the nearest tree node; a steer direction within `snap_deg` of the
+  node's heading is snapped onto it (straight continuation, no rotation cost);
+- edges are straight and collision-free on the walkable grid (every cell along them walkable);
+- choose-parent and rewire over the nodes within `connect_radius`; rewiring changes the heading
+  at the rewired node, so it is accepted only if no child's cost goes up (costs stay exact and
+  never increase); costs propagate down the subtree;
+- fixed seed; T(iteration) is recorded so convergence can be shown (`convergence_curves`).
+
+Times in seconds, distances in metres, headings in radians (habitat convention: forward is
+(-sin h, -cos h) in x-z).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from waypoint_vln.eval.metrics import SUCCESS_DISTANCE
+from waypoint_vln.eval.motion_model import MotionModel
+from waypoint_vln.fileio import DataFileError, read_json, write_json
+
+
+@dataclasses.dataclass(frozen=True)
+class RRTStarConfig:
+    """Parameters of the minimal-time RRT* (part of the cache key)."""
+
+    iterations: int = 1500
+    """tree extension attempts (samples)"""
+    max_edge: float = 4.0
+    """metres: samples are steered to at most this far from the nearest tree node"""
+    connect_radius: float = 6.0
+    """metres: nodes considered for choose-parent and rewire"""
+    goal_bias: float = 0.1
+    """probability that a sample is drawn from the goal region"""
+    snap_deg: float = 10.0
+    """degrees: steer directions this close to the node heading continue straight"""
+    seed: int = 0
+    success_distance: float = SUCCESS_DISTANCE
+    """metres: the goal region is geodesic distance < this"""
+
+    def validate(self) -> None:
+        if self.iterations < 1 or self.max_edge <= 0 or self.connect_radius <= 0 or not 0 <= self.goal_bias <= 1:
+            raise ValueError(f"RRTStarConfig: iterations >= 1, max_edge > 0, connect_radius > 0 and goal_bias in [0, 1] required, got {self}")
+
+
+@dataclasses.dataclass
+class PlanResult:
+    """Minimal time T (s; inf if the goal region was not reached), its path (float[K, 3] world,
+    start first) and the convergence curve best-T after each iteration (float[iterations])."""
+
+    time_s: float
+    path: np.ndarray
+    curve: np.ndarray
+    nodes: int
+
+
+def heading_of(dx: np.ndarray, dz: np.ndarray) -> np.ndarray:
+    """Heading (rad) of the direction (dx, dz) in the x-z plane: forward = (-sin h, -cos h)."""
+    return np.arctan2(-dx, -dz)
+
+
+def turn_degrees(from_heading: np.ndarray, to_heading: np.ndarray) -> np.ndarray:
+    """Smallest signed turn in degrees (CCW positive) from one heading to another, in (-180, 180]."""
+    delta = (np.asarray(to_heading) - np.asarray(from_heading) + np.pi) % (2 * np.pi) - np.pi
+    return np.degrees(delta)
+
+
+def segments_free(grid, starts: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """bool[K]: `grid.segment_is_walkable` for the segments from each of `starts` (float[K, 2]
+    x-z) to `end` (float[2]), vectorised over K: points every cell / 4, both ends included."""
+    lengths = np.linalg.norm(starts - end, axis=1)
+    count = int(np.ceil(lengths.max(initial=0.0) / (grid.cell / 4))) + 1
+    t = np.linspace(0.0, 1.0, count)[None, :, None]
+    xz = starts[:, None, :] + t * (end - starts)[:, None, :]
+    points = np.stack([xz[..., 0], np.zeros(xz.shape[:2]), xz[..., 1]], axis=-1)
+    return np.asarray(grid.is_navigable(points)).reshape(len(starts), count).all(axis=1)
+
+
+def _cheapest_free(grid, starts: np.ndarray, end: np.ndarray, totals: np.ndarray, chunk: int = 8) -> int:
+    """Index of the cheapest of `starts` with a free segment to `end` (-1 if none); checks
+    candidates in cost order, a chunk at a time, so most segments are never tested."""
+    order = np.argsort(totals, kind="stable")
+    for lo in range(0, len(order), chunk):
+        block = order[lo:lo + chunk]
+        free = segments_free(grid, starts[block], end)
+        if free.any():
+            return int(block[np.argmax(free)])
+    return -1
+
+
+def _rewire(tree: _Tree, model: MotionModel, grid, near: np.ndarray, node: int) -> None:
+    """Offer the new `node` as parent to its neighbours whose cost it would lower (RRT* rewire)."""
+    others = near[(near != tree.parent[node]) & (near != 0)]
+    if not len(others):
+        return
+    delta = tree.pos[others] - tree.pos[node]
+    heading = heading_of(delta[:, 0], delta[:, 1])
+    via = tree.cost[node] + model.rotation_time(turn_degrees(tree.head[node], heading)) \
+        + model.translation_time(np.linalg.norm(delta, axis=1))
+    better = others[via < tree.cost[others] - 1e-9]
+    if len(better):
+        better = better[segments_free(grid, tree.pos[better], tree.pos[node])]
+    for other in better:
+        tree.try_rewire(model, int(other), node)
+
+
+class _Tree:
+    """RRT* tree over (position, arrival heading) states with exact costs."""
+
+    def __init__(self, capacity: int, start: np.ndarray, heading: float):
+        self.pos = np.zeros((capacity, 2))
+        self.head = np.zeros(capacity)
+        self.cost = np.zeros(capacity)
+        self.parent = np.full(capacity, -1, dtype=np.int64)
+        self.children: list[list[int]] = [[] for _ in range(capacity)]
+        self.pos[0], self.head[0], self.n = start, heading, 1
+
+    def edge_costs(self, model: MotionModel, sources: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cost (s) of reaching `target` from each node in `sources`, and the arrival heading."""
+        delta = target - self.pos[sources]
+        heading = heading_of(delta[:, 0], delta[:, 1])
+        seconds = model.rotation_time(turn_degrees(self.head[sources], heading)) + model.translation_time(np.linalg.norm(delta, axis=1))
+        return np.atleast_1d(seconds), heading
+
+    def add(self, parent: int, position: np.ndarray, heading: float, cost: float) -> int:
+        i = self.n
+        self.pos[i], self.head[i], self.cost[i], self.parent[i] = position, heading, cost, parent
+        self.children[parent].append(i)
+        self.n += 1
+        return i
+
+    def try_rewire(self, model: MotionModel, node: int, new_parent: int) -> bool:
+        """Re-parent `node` under `new_parent` if that lowers its cost and no child's cost rises."""
+        (edge,), (heading,) = self.edge_costs(model, np.array([new_parent]), self.pos[node])
+        new_cost = self.cost[new_parent] + edge
+        if new_cost >= self.cost[node] - 1e-9:
+            return False
+        kids = np.array(self.children[node], dtype=np.int64)
+        shifts = np.zeros(0)
+        if len(kids):
+            delta = self.pos[kids] - self.pos[node]
+            out_heading = heading_of(delta[:, 0], delta[:, 1])
+            shifts = (new_cost - self.cost[node]) + model.rotation_time(turn_degrees(heading, out_heading)) \
+                - model.rotation_time(turn_degrees(self.head[node], out_heading))
+            if np.any(shifts > 1e-9):
+                return False
+        self.children[self.parent[node]].remove(node)
+        self.children[new_parent].append(node)
+        self.parent[node], self.head[node], self.cost[node] = new_parent, heading, new_cost
+        for kid, shift in zip(kids, np.atleast_1d(shifts), strict=True):
+            self._shift_subtree(int(kid), float(shift))
+        return True
+
+    def _shift_subtree(self, root: int, shift: float) -> None:
+        stack = [root]
+        while stack:
+            i = stack.pop()
+            self.cost[i] += shift
+            stack.extend(self.children[i])
+
+    def path_to(self, node: int) -> list[int]:
+        out = [node]
+        while self.parent[out[-1]] >= 0:
+            out.append(int(self.parent[out[-1]]))
+        return out[::-1]
+
+
+class _Planner:
+    """One RRT* run: sampling, steering, choose-parent, goal-region truncation and rewiring."""
+
+    def __init__(self, grid, goal_distance: np.ndarray, start_xz: np.ndarray, start_heading: float,
+                 model: MotionModel, config: RRTStarConfig):
+        self.grid, self.model, self.config = grid, model, config
+        self.goal_distance = goal_distance
+        self.reachable = grid.walkable & np.isfinite(goal_distance)
+        self.sample_cells = np.argwhere(self.reachable)
+        self.goal_cells = np.argwhere(self.reachable & (goal_distance < config.success_distance))
+        self.rng = np.random.default_rng(config.seed)
+        self.tree = _Tree(config.iterations + 1, start_xz, start_heading)
+        self.snap = math.radians(config.snap_deg)
+
+    def goal_distance_at(self, xz: np.ndarray) -> np.ndarray:
+        """Geodesic metres to the goal at points float[..., 2] (inf off the reachable area)."""
+        xz = np.asarray(xz, dtype=np.float64)
+        rows, cols = self.grid.world_to_cell(np.stack([xz[..., 0], np.zeros(xz.shape[:-1]), xz[..., 1]], -1))
+        rows, cols = np.atleast_1d(rows), np.atleast_1d(cols)
+        inside = (rows >= 0) & (rows < self.reachable.shape[0]) & (cols >= 0) & (cols < self.reachable.shape[1])
+        out = np.full(rows.shape, np.inf)
+        ok = inside.copy()
+        ok[inside] = self.reachable[rows[inside], cols[inside]]
+        out[ok] = self.goal_distance[rows[ok], cols[ok]]
+        return out.reshape(xz.shape[:-1])
+
+    def sample(self) -> np.ndarray:
+        pool = self.goal_cells if self.rng.random() < self.config.goal_bias else self.sample_cells
+        r, c = pool[self.rng.integers(len(pool))]
+        return self.grid.origin + self.grid.cell * (np.array([c, r], dtype=np.float64) + self.rng.uniform(-0.5, 0.5, 2))
+
+    def ray(self, node: int, length: float) -> np.ndarray:
+        """The point `length` m straight ahead of tree node `node`."""
+        h = self.tree.head[node]
+        return self.tree.pos[node] + length * np.array([-math.sin(h), -math.cos(h)])
+
+    def steer(self, node: int, target: np.ndarray) -> np.ndarray | None:
+        """`target` moved to at most max_edge from `node`, snapped onto the node's heading when
+        within snap_deg of it; None for a zero-length step."""
+        direction = target - self.tree.pos[node]
+        length = float(np.linalg.norm(direction))
+        if length <= 1e-6:
+            return None
+        length = min(length, self.config.max_edge)
+        turn = math.radians(float(turn_degrees(self.tree.head[node], heading_of(direction[0], direction[1]))))
+        if abs(turn) < self.snap:
+            return self.ray(node, length)
+        return self.tree.pos[node] + direction * (length / float(np.linalg.norm(direction)))
+
+    def truncate_at_goal(self, parent: int, point: np.ndarray) -> np.ndarray:
+        """The first point of the segment parent -> point inside the goal region (or `point`)."""
+        start = self.tree.pos[parent]
+        count = int(np.ceil(np.linalg.norm(point - start) / (self.grid.cell / 4))) + 1
+        along = start + np.linspace(0.0, 1.0, count)[:, None] * (point - start)
+        inside = np.flatnonzero(self.goal_distance_at(along) < self.config.success_distance)
+        return along[inside[0]] if len(inside) else point
+
+    def extend(self, target: np.ndarray) -> tuple[int, bool]:
+        """One RRT* iteration toward `target`; returns (new node or -1, whether it is in the goal)."""
+        tree = self.tree
+        offsets = tree.pos[: tree.n] - target
+        nearest = int(np.argmin(np.einsum("ij,ij->i", offsets, offsets)))
+        point = self.steer(nearest, target)
+        if point is None or not math.isfinite(float(self.goal_distance_at(point))):
+            return -1, False
+        near = np.flatnonzero(np.linalg.norm(tree.pos[: tree.n] - point, axis=1) <= self.config.connect_radius)
+        near = np.union1d(near, [nearest])
+        edges, _ = tree.edge_costs(self.model, near, point)
+        choice = _cheapest_free(self.grid, tree.pos[near], point, tree.cost[near] + edges)
+        if choice < 0:
+            return -1, False
+        parent = int(near[choice])
+        if parent != nearest:  # continue straight from the chosen parent when nearly aligned
+            straight = self.steer(parent, point)
+            if (straight is not None and math.isfinite(float(self.goal_distance_at(straight)))
+                    and segments_free(self.grid, tree.pos[[parent]], straight)[0]):
+                point = straight
+        point = self.truncate_at_goal(parent, point)
+        (edge,), (heading,) = tree.edge_costs(self.model, np.array([parent]), point)
+        node = tree.add(parent, point, float(heading), float(tree.cost[parent] + edge))
+        _rewire(tree, self.model, self.grid, near, node)
+        return node, bool(self.goal_distance_at(point) < self.config.success_distance)
+
+
+def plan_minimal_time(
+    grid,
+    goal_distance: np.ndarray,
+    start: np.ndarray,
+    start_heading: float,
+    model: MotionModel,
+    config: RRTStarConfig = RRTStarConfig(),
+) -> PlanResult:
+    """RRT* minimal execution time from `start` (world [x, y, z]) facing `start_heading` (rad).
+
+    grid: the scene's `WalkableGrid` (collision map); goal_distance: float[rows, cols] geodesic
+    metres to the goal (`GeodesicOracle.distance_field`, inf unreachable), which also defines the
+    sampling area (finite walkable cells) and the goal region (< success_distance).
+    """
+    config.validate()
+    planner = _Planner(grid, goal_distance, np.asarray(start, dtype=np.float64)[[0, 2]], float(start_heading), model, config)
+    tree = planner.tree
+    curve = np.full(config.iterations, np.inf)
+    best_node, best_time, goal_nodes = -1, math.inf, []
+    if planner.goal_distance_at(tree.pos[0]) < config.success_distance:
+        best_node, best_time = 0, 0.0
+        curve[:] = 0.0
+    elif len(planner.goal_cells):
+        for it in range(config.iterations):
+            node, in_goal = planner.extend(planner.sample())
+            if in_goal:
+                goal_nodes.append(node)
+            if goal_nodes:  # rewiring can lower the cost of any goal node already in the tree
+                k = int(np.argmin(tree.cost[goal_nodes]))
+                best_node, best_time = goal_nodes[k], float(tree.cost[goal_nodes[k]])
+            curve[it] = best_time
+    path = np.zeros((0, 3))
+    if best_node >= 0:
+        xz = tree.pos[tree.path_to(best_node)]
+        path = np.stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]], axis=1)
+        rows, cols = grid.world_to_cell(path)
+        path[:, 1] = grid.floor_y[rows, cols]
+    return PlanResult(best_time, path, curve, tree.n)
+
+
+def sct(success: float, eet_s: float, minimal_time_s: float) -> float:
+    """SCT = success * T / max(C, T); an episode that starts in the goal region (T = C = 0) scores success."""
+    if not math.isfinite(minimal_time_s):
+        return 0.0
+    denominator = max(eet_s, minimal_time_s)
+    return float(success) * (minimal_time_s / denominator if denominator > 0 else 1.0)
+
+
+def _episode_start_goal(sim, episode) -> tuple[np.ndarray, np.ndarray]:
+    goal = episode.goal_position
+    if goal is None:
+        raise ValueError(f"SCT: episode {episode.episode_id} has no goal (test split?); T needs a goal")
+    return sim.grid.snap_point(np.asarray(episode.start_position, dtype=np.float64)), np.asarray(goal, dtype=np.float64)
+
+
+def plan_episode(sim, episode, model: MotionModel, config: RRTStarConfig = RRTStarConfig()) -> PlanResult:
+    """RRT* for one episode on its simulator `sim` (start snapped onto the walkable grid)."""
+    start, goal = _episode_start_goal(sim, episode)
+    return plan_minimal_time(sim.grid, sim.geodesic.distance_field(goal), start, episode.start_heading, model, config)
+
+
+def _cache_key(episode, start: np.ndarray, goal: np.ndarray, model: MotionModel, config: RRTStarConfig) -> dict:
+    return {
+        "episode_id": str(episode.episode_id),
+        "scene_id": episode.scene_id,
+        "start": [round(float(v), 4) for v in start],
+        "start_heading": round(float(episode.start_heading), 6),
+        "goal": [round(float(v), 4) for v in goal],
+        "motion_model": model.fingerprint,
+        "rrt_star": dataclasses.asdict(config),
+    }
+
+
+def minimal_time(sim, episode, model: MotionModel, config: RRTStarConfig = RRTStarConfig(),
+                 cache_dir: str | Path | None = None) -> float:
+    """T (seconds) of `episode`, cached on disk per (episode, scene, start/goal, motion model,
+    planner config) as one JSON file `<cache_dir>/<sha1 of the key>.json` (atomic writes, so
+    parallel workers never corrupt it). inf when the goal region is unreachable."""
+    start, goal = _episode_start_goal(sim, episode)
+    key = _cache_key(episode, start, goal, model, config)
+    path = None
+    if cache_dir is not None:
+        digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+        path = Path(cache_dir) / f"{digest}.json"
+        if path.exists():
+            try:
+                record = read_json(path)
+            except DataFileError:
+                record = None  # a damaged entry is recomputed and overwritten
+            if isinstance(record, dict) and record.get("key") == key:
+                return math.inf if record["time_s"] is None else float(record["time_s"])
+    result = plan_episode(sim, episode, model, config)
+    if path is not None:
+        finite = math.isfinite(result.time_s)
+        write_json(path, {"key": key, "time_s": result.time_s if finite else None, "path": result.path.tolist()})
+    return result.time_s
+
+
+def plot_convergence(curves: dict[str, np.ndarray], out_path: str | Path) -> Path:
+    """Line plot of best T (s) against RRT* iterations, one line per episode (PNG, atomic)."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from waypoint_vln.fileio import atomic_write_bytes
+
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
+    for name, curve in curves.items():
+        finite = np.isfinite(curve)
+        ax.plot(np.flatnonzero(finite) + 1, curve[finite], label=f"episode {name}")
+    ax.set_xlabel("RRT* iteration")
+    ax.set_ylabel("minimal execution time T (s)")
+    ax.set_title("RRT* convergence")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", bbox_inches="tight")
+    plt.close(fig)
+    return atomic_write_bytes(out_path, buffer.getvalue())
