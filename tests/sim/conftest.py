@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 import trimesh
@@ -68,3 +69,11 @@ def furnished_room() -> trimesh.Trimesh:
     parts.append(slab(1.0, 2.0, -2.0, -1.0, 0.0, 0.1))                 # low platform (climbable)
     parts.append(slab(1.0, 2.0, 1.0, 2.0, 0.0, 0.5))                   # box (too high to climb)
     return trimesh.util.concatenate(parts)
+
+
+@pytest.fixture(scope="session")
+def mesh_kit() -> SimpleNamespace:
+    """The builders and constants above, for tests that assemble their own meshes."""
+    return SimpleNamespace(slab=slab, walled_room=walled_room, build_box_room=build_box_room,
+                           wall_thickness=WALL_THICKNESS, wall_height=WALL_HEIGHT,
+                           external_scenes=EXTERNAL_SCENES)

@@ -94,11 +94,10 @@ def move_forward(grid: WalkableGrid, state: AgentState, distance: float,
         position = grid.snap_point(position)
     count = max(1, int(math.ceil(abs(distance) / (grid.cell * SUBSTEP_CELLS))))
     step = forward_vector(state.heading) * (distance / count)
-    path = position + np.arange(1, count + 1)[:, None] * step
-    free = grid.is_navigable(path)
+    path = position + np.arange(0, count + 1)[:, None] * step
+    free = grid.steps_are_walkable(path)[1:]
     blocked = int(np.argmin(free)) if not free.all() else count
-    if blocked > 0:
-        position = path[blocked - 1].copy()
+    position = path[blocked].copy()
     collided = blocked < count
     if collided and allow_sliding:
         position = _slide_remaining(grid, position, step, count - blocked)
@@ -120,8 +119,12 @@ def _slide_remaining(grid: WalkableGrid, position: np.ndarray, step: np.ndarray,
         return (r, c) if 0 <= r < rows and 0 <= c < cols else None
 
     def free(px: float, pz: float) -> bool:
+        """Walkable, and reached from (x, z) without squeezing past a blocked corner."""
         rc = cell(px, pz)
-        return rc is not None and bool(walkable[rc])
+        if rc is None or not walkable[rc]:
+            return False
+        r0, c0 = cell(x, z)
+        return rc[0] == r0 or rc[1] == c0 or bool(walkable[r0, rc[1]] or walkable[rc[0], c0])
 
     for _ in range(steps):
         if free(x + sx, z + sz):

@@ -164,7 +164,7 @@ def _lookup(grid: WalkableGrid, field: np.ndarray, point: np.ndarray) -> float:
 
 
 def _descend(field: np.ndarray, r: int, c: int) -> list[tuple[int, int]]:
-    """Cells of the steepest-descent walk (by drop per metre) from (r, c) to a field minimum."""
+    """Cells of the steepest 8-neighbour descent (drop per metre) from (r, c) to a field minimum."""
     rows, cols = field.shape
     cells = [(r, c)]
     for _ in range(field.size):
@@ -173,6 +173,8 @@ def _descend(field: np.ndarray, r: int, c: int) -> list[tuple[int, int]]:
         for dr, dc in _NEIGHBOURS:
             nr, nc = r + dr, c + dc
             if 0 <= nr < rows and 0 <= nc < cols:
+                if dr and dc and not (math.isfinite(field[nr, c]) or math.isfinite(field[r, nc])):
+                    continue   # never squeeze between two blocked corner cells
                 slope = (here - field[nr, nc]) / (1.4142135623730951 if dr and dc else 1.0)
                 if slope > best_slope:
                     best, best_slope = (nr, nc), slope

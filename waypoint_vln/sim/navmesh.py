@@ -27,7 +27,6 @@ MAX_FLOOR_SLOPE_DEG = 30.0
 MAX_RAY_LAYERS = 24
 #: Version of the `.npz` layout and of the construction; bump when either changes.
 GRID_FORMAT_VERSION = 1
-_EIGHT_CONNECTED = np.ones((3, 3), dtype=bool)
 
 
 class SnapError(ValueError):
@@ -39,7 +38,8 @@ class WalkableGrid:
 
     Attributes: `cell` (m), `origin` (world x, z of the centre of cell [0, 0]), `walkable`
     bool[rows, cols], `floor_y` float32[rows, cols] (m, nan where no floor), `islands`
-    int32[rows, cols] (8-connected components of `walkable`, -1 elsewhere), `largest_island`
+    int32[rows, cols] (4-connected components of `walkable`, -1 elsewhere; two cells touching
+    only at a corner are not connected, so motion never squeezes between two blocked cells), `largest_island`
     (id of the island with most cells, -1 when nothing is walkable), `params` (construction
     parameters, used as the cache key).
     """
@@ -59,7 +59,7 @@ class WalkableGrid:
         self.walkable = walkable
         self.floor_y = floor_y
         self.params = dict(params or {})
-        labels, count = ndimage.label(walkable, structure=_EIGHT_CONNECTED)
+        labels, count = ndimage.label(walkable)   # 4-connected, as fast marching propagates
         self.islands = (labels - 1).astype(np.int32)
         sizes = np.bincount(labels.ravel(), minlength=count + 1)[1:]
         self.island_sizes = sizes
@@ -74,8 +74,9 @@ class WalkableGrid:
                   agent_height: float = 1.5, max_climb: float = 0.2) -> WalkableGrid:
         """Build the grid of a `trimesh.Trimesh` in world metres (y up).
 
-        Floor per cell: the lowest near-horizontal surface under the cell centre with at least
-        `agent_height` free above it (downward Embree rays, all layers). Blocked: any geometry
+        Floor per cell: the lowest upward-facing near-horizontal surface under the cell centre
+        with more than `max_climb` free above it, i.e. not buried inside a solid (downward Embree
+        rays through all layers; one storey: the lowest wins). Blocked: any geometry
         between floor + `max_climb` and floor + `agent_height` within `agent_radius`, cells
         without floor and both sides of steps higher than `max_climb` (then dilated by the radius).
         """
@@ -97,7 +98,7 @@ class WalkableGrid:
         origin = np.array([lo[0] - cell / 2, lo[2] - cell / 2])
         cols = int(math.ceil((hi[0] - lo[0]) / cell)) + 2
         rows = int(math.ceil((hi[2] - lo[2]) / cell)) + 2
-        floor_y = _floor_heights(triangles, origin, rows, cols, cell, hi[1] + 1.0, agent_height)
+        floor_y = _floor_heights(triangles, origin, rows, cols, cell, hi[1] + 1.0, max_climb)
         has_floor = np.isfinite(floor_y)
         obstacle = ~has_floor | _step_edges(floor_y, max_climb)
         if has_floor.any():
@@ -135,10 +136,7 @@ class WalkableGrid:
 
         A single point [3] gives a bool; points [..., 3] give a bool array [...].
         """
-        rows, cols = self.world_to_cell(points)
-        inside = self._inside(rows, cols)
-        result = np.zeros(rows.shape, dtype=bool)
-        result[inside] = self.walkable[rows[inside], cols[inside]]
+        result = self.is_navigable_cell(*self.world_to_cell(points))
         return bool(result) if result.ndim == 0 else result
 
     def island_of(self, point) -> int:
@@ -205,17 +203,39 @@ class WalkableGrid:
         point[2] += jitter[1]
         return point
 
+    def steps_are_walkable(self, points) -> np.ndarray:
+        """bool[N] for consecutive points [N, 3] at most one cell apart: point i is walkable and
+        (for i > 0) reachable from point i - 1 without passing between two blocked cells that
+        touch only at a corner (a diagonal move needs one of the two side cells walkable)."""
+        rows, cols = self.world_to_cell(points)
+        free = self.is_navigable(points)
+        if len(free) > 1:
+            diagonal = (rows[1:] != rows[:-1]) & (cols[1:] != cols[:-1])
+            side_a = self.is_navigable_cell(rows[:-1], cols[1:])
+            side_b = self.is_navigable_cell(rows[1:], cols[:-1])
+            free[1:] &= ~diagonal | side_a | side_b
+        return free
+
+    def is_navigable_cell(self, rows, cols) -> np.ndarray:
+        """bool array: cell (rows, cols) lies in the grid and is walkable."""
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        inside = self._inside(rows, cols)
+        result = np.zeros(rows.shape, dtype=bool)
+        result[inside] = self.walkable[rows[inside], cols[inside]]
+        return result
+
     def segment_is_walkable(self, a, b) -> bool:
         """Whether every cell along the straight (x, z) segment a -> b is walkable.
 
-        Checked at points every cell / 4 along the segment (both ends included).
+        Checked at points every cell / 4 along the segment (both ends included) with
+        `steps_are_walkable` (no squeezing between corner-touching blocked cells).
         """
         a = np.asarray(a, dtype=np.float64).reshape(3)
         b = np.asarray(b, dtype=np.float64).reshape(3)
         length = math.hypot(b[0] - a[0], b[2] - a[2])
         count = int(math.ceil(length / (self.cell / 4))) + 1
         t = np.linspace(0.0, 1.0, count)[:, None]
-        return bool(np.all(self.is_navigable(a + t * (b - a))))
+        return bool(np.all(self.steps_are_walkable(a + t * (b - a))))
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:
@@ -254,7 +274,7 @@ def _disk(radius_cells: float) -> np.ndarray:
     return (xx * xx + yy * yy) <= radius_cells * radius_cells
 
 
-def _floor_heights(triangles, origin, rows, cols, cell, top_y, agent_height) -> np.ndarray:
+def _floor_heights(triangles, origin, rows, cols, cell, top_y, min_headroom) -> np.ndarray:
     """float64[rows, cols] floor y per cell centre (nan: none), by multi-layer downward rays."""
     from embreex import mesh_construction, rtcore_scene
 
@@ -279,7 +299,7 @@ def _floor_heights(triangles, origin, rows, cols, cell, top_y, agent_height) -> 
         if active.size == 0:
             break
         y = origins[active, 1].astype(np.float64) - hit["tfar"][found]
-        standable = flat[prim] & (above[active] - y >= agent_height)
+        standable = flat[prim] & (above[active] - y > min_headroom)
         # Rays travel downwards, so a later standable hit is lower: keep overwriting.
         floor[active[standable]] = y[standable]
         above[active] = y
@@ -303,8 +323,10 @@ def _step_edges(floor_y, max_climb) -> np.ndarray:
 def _occupied_in_band(triangles, floor_y, origin, cell, max_climb, agent_height) -> np.ndarray:
     """Cells holding geometry between their floor + max_climb and floor + agent_height.
 
-    Triangles are sampled on a barycentric lattice at most cell / 2 apart; each sample is
-    compared with the floor of its own cell (the nearest floor where the cell has none).
+    Triangles are sampled on a lattice whose steps are at most cell / 2 apart horizontally and
+    a quarter of the band high vertically (so every cell a triangle crosses gets a sample at
+    every band height it spans); each sample is compared with the floor of its own cell (the
+    nearest floor where the cell has none).
     """
     rows, cols = floor_y.shape
     has_floor = np.isfinite(floor_y)
@@ -314,7 +336,7 @@ def _occupied_in_band(triangles, floor_y, origin, cell, max_climb, agent_height)
     tri_y = triangles[:, :, 1]
     candidates = triangles[(tri_y.max(1) > band_lo) & (tri_y.min(1) < band_hi)]
     occupied = np.zeros(rows * cols, dtype=bool)
-    for points in _surface_samples(candidates, spacing=cell / 2):
+    for points in _surface_samples(candidates, cell / 2, (agent_height - max_climb) / 4):
         c = np.floor((points[:, 0] - origin[0]) / cell + 0.5).astype(np.int64)
         r = np.floor((points[:, 2] - origin[1]) / cell + 0.5).astype(np.int64)
         inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
@@ -325,14 +347,19 @@ def _occupied_in_band(triangles, floor_y, origin, cell, max_climb, agent_height)
     return occupied.reshape(rows, cols)
 
 
-def _surface_samples(triangles, spacing, chunk_points=2_000_000):
-    """Yield float64[K, 3] point batches covering every triangle with a lattice <= `spacing` apart."""
+def _surface_samples(triangles, spacing, vertical_spacing, chunk_points=2_000_000):
+    """Yield float64[K, 3] point batches covering every triangle with a lattice whose steps are
+    at most `spacing` apart in (x, z) and `vertical_spacing` apart in y."""
     if len(triangles) == 0:
         return
     e1 = triangles[:, 1] - triangles[:, 0]
     e2 = triangles[:, 2] - triangles[:, 0]
-    n1 = np.maximum(np.ceil(np.linalg.norm(e1, axis=1) / spacing), 1).astype(np.int64)
-    n2 = np.maximum(np.ceil(np.linalg.norm(e2, axis=1) / spacing), 1).astype(np.int64)
+
+    def steps(edge):
+        across = np.hypot(edge[:, 0], edge[:, 2]) / spacing
+        return np.maximum(np.ceil(np.maximum(across, np.abs(edge[:, 1]) / vertical_spacing)), 1).astype(np.int64)
+
+    n1, n2 = steps(e1), steps(e2)
     counts = (n1 + 1) * (n2 + 1)
     start = 0
     while start < len(triangles):
