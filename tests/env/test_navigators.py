@@ -65,3 +65,19 @@ def test_discrete_navigator_respects_budget(open_sim):
     traj = Trajectory()
     DiscreteNavigator(allow_sliding=False).execute(open_sim, WaypointAction.from_polar(3.0, math.pi), traj, budget=5)
     assert len(traj.actions) == 5
+
+
+@pytest.mark.parametrize("navigator", [ContinuousNavigator, DiscreteNavigator])
+def test_sliding_setting_decides_what_a_blocked_move_does(open_sim, navigator):
+    """A waypoint through the wall at 45 deg: without sliding the agent stops at the wall, with
+    sliding it glides along it and ends farther from the start."""
+    ends = {}
+    for sliding in (False, True):
+        open_sim.set_state(np.array([0.0, 0.0, -5.0]), math.radians(45))  # wall 0.8 m ahead along -z
+        traj = Trajectory()
+        collided = navigator(allow_sliding=sliding).execute(open_sim, WaypointAction.from_polar(2.0, 0.0), traj)
+        assert collided
+        ends[sliding] = open_sim.state.position.copy()
+        assert open_sim.grid.is_navigable(ends[sliding])
+    start = np.array([0.0, 0.0, -5.0])
+    assert np.linalg.norm(ends[True] - start) > np.linalg.norm(ends[False] - start) + 0.3

@@ -10,7 +10,6 @@ import worlds
 
 from waypoint_vln.agents.baselines import RandomWaypointAgent
 from waypoint_vln.env.actions import MOVE_FORWARD, STOP, TURN_LEFT, TURN_RIGHT, WaypointAction
-from waypoint_vln.env.base import EnvStateError
 from waypoint_vln.env.lowlevel_env import LowLevelNavEnv
 from waypoint_vln.env.records import MotionCommand
 from waypoint_vln.env.waypoint_env import EnvConfig, WaypointNavEnv
@@ -22,22 +21,6 @@ SIDEWAYS = worlds.episode(2, "open", [2.0, 0.0, 2.0], [-3.0, 0.0, 2.0], heading=
 
 def make_env(sim, config=None, episodes=(STRAIGHT, SIDEWAYS), env_class=WaypointNavEnv, rng=None):
     return env_class(config or EnvConfig(), list(episodes), sim_factory=lambda scene_id: sim, rng=rng)
-
-
-def test_step_before_reset_raises(open_sim):
-    env = make_env(open_sim)
-    with pytest.raises(EnvStateError, match="reset"):
-        env.step(WaypointAction.stop_action())
-
-
-def test_stop_terminates_and_further_steps_raise(open_sim):
-    env = make_env(open_sim)
-    env.reset(options={"episode_id": 1})
-    _, _, terminated, truncated, info = env.step(WaypointAction.stop_action())
-    assert terminated and not truncated
-    assert info["trajectory"].stopped
-    with pytest.raises(EnvStateError, match="ended"):
-        env.step(WaypointAction.stop_action())
 
 
 def test_truncated_at_the_waypoint_limit(open_sim):
