@@ -96,8 +96,7 @@ class PanoramaRenderer:
         ceiling_shade = AMBIENT + (1 - AMBIENT) * abs(LIGHT_DIRECTION[1])
         self._ceiling_rgb = np.round(np.array(CEILING_RGB) * ceiling_shade).astype(np.uint8)
         self._texture = _TextureAtlas(scene) if scene.is_textured else None
-        self._directions: dict[tuple[int, int], np.ndarray] = {}
-        self._origins: dict[tuple[int, int], np.ndarray] = {}  # reused ray-origin buffers
+        self._layouts: dict[tuple[int, int], _Layout] = {}
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
 
     def close(self) -> None:
@@ -107,13 +106,17 @@ class PanoramaRenderer:
             self._pool = None
 
     def directions(self, size: tuple[int, int], heading: float = 0.0) -> np.ndarray:
-        """float32[12 * H * W, 3] world ray directions for `heading` (cached at heading 0)."""
-        base = self._directions.get(size)
-        if base is None:
-            base = self._directions[size] = camera_directions(size, self.hfov_deg)
-        if heading == 0.0:
-            return base
-        return base @ rotation_y(heading).T.astype(np.float32)
+        """float32[12 * H * W, 3] world ray directions for `heading` (a new array)."""
+        layout = self._layout(size)
+        out = np.empty_like(layout.base)
+        layout.rotate(heading, 0, len(out), out)
+        return out
+
+    def _layout(self, size: tuple[int, int]) -> _Layout:
+        layout = self._layouts.get(size)
+        if layout is None:
+            layout = self._layouts[size] = _Layout(camera_directions(size, self.hfov_deg))
+        return layout
 
     def camera_origin(self, position) -> np.ndarray:
         p = np.asarray(position, dtype=np.float64).reshape(3)
@@ -124,7 +127,7 @@ class PanoramaRenderer:
         (`position` a floor point [x, y, z] in metres, `heading` radians)."""
         origin = self.camera_origin(position)
         floor_y = float(np.asarray(position, dtype=np.float64).reshape(3)[1])
-        rotation = rotation_y(float(heading)).T.astype(np.float32)
+        heading = float(heading)
         rgb = np.empty((N_FRAMES, *self.rgb_size, 3), np.uint8)
         depth = np.empty((N_FRAMES, *self.depth_size, 1), np.float32)
         jobs = [(self.rgb_size, rgb, depth if self.depth_size == self.rgb_size else None)]
@@ -132,21 +135,20 @@ class PanoramaRenderer:
             jobs.append((self.depth_size, None, depth))
         tasks = []
         for size, rgb_out, depth_out in jobs:
-            base = self.directions(size)
-            origins = self._origins.get(size)
-            if origins is None:
-                origins = self._origins[size] = np.empty_like(base)
+            layout = self._layout(size)
             per_frame = size[0] * size[1]
             bounds = np.linspace(0, N_FRAMES, self.threads + 1).round().astype(int)
             for f0, f1 in zip(bounds[:-1], bounds[1:], strict=True):
                 if f1 > f0:
-                    rays = slice(f0 * per_frame, f1 * per_frame)
-                    tasks.append((base[rays], origins[rays], f0, f1, rgb_out, depth_out))
+                    tasks.append((layout, f0, f1, per_frame, rgb_out, depth_out))
 
         def run(task):
-            base, origins, f0, f1, rgb_out, depth_out = task
+            layout, f0, f1, per_frame, rgb_out, depth_out = task
+            lo, hi = f0 * per_frame, f1 * per_frame
+            directions, origins = layout.directions[lo:hi], layout.origins[lo:hi]
+            layout.rotate(heading, lo, hi, directions)
             origins[:] = origin
-            self._shade_chunk(base @ rotation, origins, floor_y, f0, f1, rgb_out, depth_out)
+            self._shade_chunk(directions, origins, floor_y, f0, f1, rgb_out, depth_out)
 
         if self._pool is None:
             for task in tasks:
@@ -178,6 +180,25 @@ class PanoramaRenderer:
             if ceiling is not None:
                 colors[ceiling] = self._ceiling_rgb
             rgb_out[f0:f1] = colors.reshape(f1 - f0, *rgb_out.shape[1:])
+
+
+class _Layout:
+    """One camera layout: heading-0 directions (as columns, for a fast rotation about y) and
+    reusable ray buffers (so a renderer renders one panorama at a time)."""
+
+    def __init__(self, base: np.ndarray) -> None:
+        self.base = base
+        self.bx, self.bz = np.ascontiguousarray(base[:, 0]), np.ascontiguousarray(base[:, 2])
+        self.directions = base.copy()  # y components never change under a rotation about y
+        self.origins = np.empty_like(base)
+
+    def rotate(self, heading: float, lo: int, hi: int, out: np.ndarray) -> None:
+        """out[:] = rotation_y(heading) applied to base[lo:hi] (out has hi - lo rows)."""
+        c, s = np.float32(math.cos(heading)), np.float32(math.sin(heading))
+        bx, bz = self.bx[lo:hi], self.bz[lo:hi]
+        out[:, 0] = bx * c + bz * s
+        out[:, 1] = self.base[lo:hi, 1]
+        out[:, 2] = bz * c - bx * s
 
 
 def _face_shading(triangles: np.ndarray) -> np.ndarray:

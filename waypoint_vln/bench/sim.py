@@ -1,0 +1,125 @@
+"""`waypoint-vln bench sim`: rendering and geodesic speed (fields defined in docs/sim.md).
+
+Rendering is measured on procedural house seed 0 at random navigable poses (fixed seed), with 2
+render threads; the raw Embree baseline casts exactly the rays of the same poses with the same
+thread split, its directions and origins prepared outside the timer.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+BENCH_SEED = 0
+THREADS = 2
+PAPER_RGB, PAPER_DEPTH = 224, 256
+FLOOR_SIDE = 20.0  # metres, the empty floor of the geodesic benchmark
+FLOOR_CELL = 0.05  # metres
+
+
+def _poses(grid, n: int, rng: np.random.Generator) -> list[tuple[np.ndarray, float]]:
+    return [(grid.sample_navigable_point(rng), float(rng.uniform(-math.pi, math.pi))) for _ in range(n)]
+
+
+def _time_render(renderer, poses) -> float:
+    """Seconds per panorama, after one warm-up render."""
+    renderer.render(*poses[0])
+    start = time.perf_counter()
+    for position, heading in poses:
+        renderer.render(position, heading)
+    return (time.perf_counter() - start) / len(poses)
+
+
+def _time_raw_embree(renderer, poses) -> float:
+    """Seconds per panorama for bare `EmbreeScene.run` over the renderer's rays (same split)."""
+    size = renderer.rgb_size
+    per_thread = []
+    for position, heading in poses:
+        directions = renderer.directions(size, heading)
+        origins = np.empty_like(directions)
+        origins[:] = renderer.camera_origin(position)
+        half = (len(directions) // size[0] // size[1] // THREADS) * size[0] * size[1]
+        per_thread.append([(origins[:half], directions[:half]), (origins[half:], directions[half:])])
+    embree = renderer.embree
+    with ThreadPoolExecutor(THREADS) as pool:
+        list(pool.map(lambda od: embree.run(od[0], od[1], output=1), per_thread[0]))
+        start = time.perf_counter()
+        for chunks in per_thread:
+            list(pool.map(lambda od: embree.run(od[0], od[1], output=1), chunks))
+        return (time.perf_counter() - start) / len(poses)
+
+
+def _empty_floor_grid():
+    import trimesh
+
+    from waypoint_vln.sim.navmesh import WalkableGrid
+
+    h = FLOOR_SIDE / 2
+    floor = trimesh.Trimesh(vertices=[[-h, 0, -h], [h, 0, -h], [h, 0, h], [-h, 0, h]],
+                            faces=[[0, 2, 1], [0, 3, 2]], process=False)
+    return WalkableGrid.from_mesh(floor, cell=FLOOR_CELL)
+
+
+def _time_geodesic(quick: bool, rng: np.random.Generator) -> tuple[float, float]:
+    """(milliseconds per distance field with a new goal, cached-field queries per second)."""
+    from waypoint_vln.sim.geodesic import GeodesicOracle
+
+    grid = _empty_floor_grid()
+    oracle = GeodesicOracle(grid, cache_size=4)
+    goals = [grid.sample_navigable_point(rng) for _ in range(3 if quick else 10)]
+    oracle.distance_field(grid.sample_navigable_point(rng))  # warm-up (imports, allocation)
+    field_times = []
+    for goal in goals:
+        start = time.perf_counter()
+        oracle.distance_field(goal)
+        field_times.append(time.perf_counter() - start)
+    starts = [grid.sample_navigable_point(rng) for _ in range(200 if quick else 2000)]
+    goal = goals[-1]
+    start = time.perf_counter()
+    for a in starts:
+        oracle.geodesic_distance(a, goal)
+    queries_per_s = len(starts) / (time.perf_counter() - start)
+    return 1000.0 * float(np.median(field_times)), queries_per_s
+
+
+def run(quick: bool = False) -> dict:
+    """Flat dict of the sim benchmark fields (see docs/sim.md for definitions and units)."""
+    from waypoint_vln.sim.navmesh import WalkableGrid
+    from waypoint_vln.sim.procgen import generate_house
+    from waypoint_vln.sim.render import PanoramaRenderer
+
+    rng = np.random.default_rng(BENCH_SEED)
+    scene = generate_house(BENCH_SEED)
+    grid = WalkableGrid.from_mesh(scene.mesh)
+    poses = _poses(grid, 20 if quick else 200, rng)
+    small = PanoramaRenderer(scene, 64, 64, threads=THREADS)
+    try:
+        render_s = _time_render(small, poses)
+        raw_s = _time_raw_embree(small, poses)
+    finally:
+        small.close()
+    paper = PanoramaRenderer(scene, PAPER_RGB, PAPER_DEPTH, threads=THREADS)
+    try:
+        paper_s = _time_render(paper, poses[: 3 if quick else 20])
+    finally:
+        paper.close()
+    field_ms, queries_per_s = _time_geodesic(quick, rng)
+    return {
+        "pano_per_s_64": 1.0 / render_s,
+        "render_s_per_pano_64": render_s,
+        "raw_embree_s_per_pano_64": raw_s,
+        "render_over_raw_64": render_s / raw_s,
+        "raw_embree_mrays_per_s_64": 12 * 64 * 64 / raw_s / 1e6,
+        "pano_per_s_paper": 1.0 / paper_s,
+        "geodesic_field_ms": field_ms,
+        "geodesic_queries_per_s": queries_per_s,
+        "scene_triangles": int(len(scene.mesh.faces)),
+        "render_threads": THREADS,
+        "cpu_count": os.cpu_count() or 0,
+        "load_avg_1min": os.getloadavg()[0],
+        "quick": bool(quick),
+    }
