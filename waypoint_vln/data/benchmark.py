@@ -1,0 +1,397 @@
+"""The built-in benchmark: procedural houses -> VLN-CE split files with grounded instructions.
+
+Layout written under `out_dir` (the same as VLN-CE, so every loader works on either):
+- `scenes/procgen/<name>/<name>.glb` (+ `.json` annotations, + `.navgrid.npz` walkable grid);
+- `{split}/{split}.json.gz` and `{split}/{split}_gt.json.gz` for train, val_seen, val_unseen;
+- `test/test.json.gz` without goals, reference paths or `info` (like VLN-CE), and the withheld
+  answers as the ordinary split `test_withheld/` (same episodes with goals, plus ground truth), so
+  the test split can still be scored locally;
+- `benchmark.json`: profile, seed, scene lists per split and counts.
+
+Splits: train / val_seen share the training scenes (val_seen paths are new: neither end within
+1 m of a train path's); val_unseen and test use scenes of their own. Per path: start and goal in
+different rooms on one island, geodesic distance in [5, 20] m (target drawn from 5 + Exp(4 m)),
+goal near a landmark when possible, random start heading, three instructions (three episodes
+sharing `trajectory_id`), `reference_path` = points about 2 m of path apart along the
+shortest path, ground truth from a greedy follower of the geodesic
+distance field (VLN-CE actions, stops within 0.5 m of the goal). Scene k's house seed and path RNG come from
+`waypoint_vln.seeding` (seed, 3, k) / (seed, 4, k), so the output is the same for a seed
+whatever the number of workers.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from waypoint_vln import seeding
+from waypoint_vln.data.episodes import Episode, Goal, GroundTruth, Instruction, write_split
+from waypoint_vln.data.instructions import check_vocabulary, generate_instructions, resample_path
+from waypoint_vln.data.vocab import r2r_vocab
+from waypoint_vln.fileio import write_json
+
+SPLITS = ("train", "val_seen", "val_unseen", "test")
+WITHHELD_SPLIT = "test_withheld"
+MIN_GEODESIC, MAX_GEODESIC = 5.0, 20.0
+"""Geodesic start-goal distance range of an episode, metres."""
+GEODESIC_SCALE = 4.0
+"""Target geodesic distance = MIN_GEODESIC + Exp(GEODESIC_SCALE) (clipped), metres."""
+GOAL_RADIUS = 3.0
+REFERENCE_SPACING = 2.0
+"""Target distance (metres of path) between consecutive reference-path points."""
+INSTRUCTIONS_PER_PATH = 3
+FORWARD_STEP = 0.25
+TURN_STEP = math.radians(15.0)
+FOLLOWER_STOP_RADIUS = 0.5
+"""The ground-truth follower stops when this close (horizontal metres) to the goal (VLN-CE)."""
+TURN_PENALTY = 0.02
+"""Metres of geodesic distance one 15 deg turn is worth to the follower (prefers straight on)."""
+MAX_FOLLOWER_STEPS = 500
+NEW_PATH_DISTANCE = 1.0
+"""A val_seen path is new when its start or goal is farther than this (m) from every train path's."""
+TRIES_PER_PATH = 40
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Benchmark size: scenes per split and paths per scene (each path gives 3 episodes)."""
+
+    name: str
+    train_scenes: int
+    val_unseen_scenes: int
+    test_scenes: int
+    train_paths: int
+    """Paths per training scene."""
+    val_seen_paths: int
+    """Paths over all training scenes together (spread as evenly as possible)."""
+    val_unseen_paths: int
+    """Paths per val_unseen scene."""
+    test_paths: int
+    """Paths per test scene."""
+
+    @property
+    def scene_count(self) -> int:
+        return self.train_scenes + self.val_unseen_scenes + self.test_scenes
+
+    def scene_split(self, k: int) -> str:
+        """The split whose scenes include scene index k (train, val_unseen or test)."""
+        if k < self.train_scenes:
+            return "train"
+        return "val_unseen" if k < self.train_scenes + self.val_unseen_scenes else "test"
+
+    def paths_for(self, k: int) -> dict[str, int]:
+        """{split: number of paths} to sample in scene k."""
+        split = self.scene_split(k)
+        if split == "train":
+            base, extra = divmod(self.val_seen_paths, self.train_scenes)
+            return {"train": self.train_paths, "val_seen": base + (k < extra)}
+        return {split: self.val_unseen_paths if split == "val_unseen" else self.test_paths}
+
+
+PROFILES = {
+    "tiny": Profile("tiny", train_scenes=2, val_unseen_scenes=1, test_scenes=1,
+                    train_paths=4, val_seen_paths=2, val_unseen_paths=3, test_paths=3),
+    "standard": Profile("standard", train_scenes=61, val_unseen_scenes=11, test_scenes=18,
+                        train_paths=59, val_seen_paths=267, val_unseen_paths=55, test_paths=63),
+}
+"""`standard` mirrors VLN-CE R2R: 61 / 11 / 18 scenes, about 10.6k / 800 / 1.8k / 3.4k instructions."""
+
+
+class BenchmarkError(RuntimeError):
+    """The benchmark cannot be generated as asked (the message says why and what to change)."""
+
+
+@dataclass
+class PathRecord:
+    """One sampled path with everything its three episodes need (plain lists, picklable)."""
+
+    start: list[float]
+    heading: float
+    goal: list[float]
+    geodesic: float
+    reference_path: list[list[float]]
+    instructions: list[str]
+    locations: list[list[float]]
+    actions: list[int]
+
+
+# ---------------------------------------------------------------- per-scene work
+
+
+def house_seed(seed: int, k: int) -> int:
+    """The `generate_house` seed of scene k (from the seed tree)."""
+    return int(seeding.seed_sequence(seed, 3, k).generate_state(1)[0])
+
+
+def scene_id_of(name: str) -> str:
+    return f"procgen/{name}/{name}.glb"
+
+
+def _room_raster(scene, grid) -> np.ndarray:
+    """int32[rows, cols] room id of each grid cell centre (-1 outside every room)."""
+    from matplotlib.path import Path as PolygonPath
+
+    rows, cols = grid.shape
+    cz, cx = np.mgrid[0:rows, 0:cols]
+    xz = np.stack([grid.origin[0] + cx.ravel() * grid.cell, grid.origin[1] + cz.ravel() * grid.cell], 1)
+    out = np.full(rows * cols, -1, dtype=np.int32)
+    for room in scene.rooms:
+        out[PolygonPath(room.polygon).contains_points(xz)] = room.id
+    return out.reshape(rows, cols)
+
+
+def _landmark_cells(scene, grid) -> np.ndarray:
+    """Flat indices of walkable cells within 1 m of some object's footprint (goal candidates)."""
+    from scipy import ndimage
+
+    near = np.zeros(grid.shape, dtype=bool)
+    for obj in scene.objects:
+        r0, c0 = grid.world_to_cell(obj.bbox_min)
+        r1, c1 = grid.world_to_cell(obj.bbox_max)
+        near[max(r0, 0):max(r1 + 1, 0), max(c0, 0):max(c1 + 1, 0)] = True
+    near = ndimage.binary_dilation(near, iterations=int(round(0.9 / grid.cell)))
+    return np.flatnonzero(near & grid.walkable)
+
+
+def make_visibility(mesh) -> Callable[[np.ndarray, object], bool]:
+    """Line-of-sight test by ray casting (Embree): an object is visible from an eye point when
+    the first surface hit toward its box centre is not nearer than the box itself."""
+    from trimesh.ray.ray_pyembree import RayMeshIntersector
+
+    caster = RayMeshIntersector(mesh)
+
+    def visible(eye: np.ndarray, obj) -> bool:
+        target = obj.center
+        direction = target - eye
+        dist = float(np.linalg.norm(direction))
+        if dist < 1e-6:
+            return True
+        direction = direction / dist
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t0 = (obj.bbox_min - eye) / direction
+            t1 = (obj.bbox_max - eye) / direction
+        entry = float(np.nanmax(np.minimum(t0, t1)))
+        _, _, hits = caster.intersects_id(eye[None], direction[None], multiple_hits=False, return_locations=True)
+        if len(hits) == 0:
+            return True
+        return float(np.linalg.norm(hits[0] - eye)) >= max(0.0, entry) - 0.05
+
+    return visible
+
+
+def reference_points(path: np.ndarray) -> list[list[float]]:
+    """round(length / REFERENCE_SPACING) + 1 points (at least 2) at equal arc length along the
+    path, start and goal included (like R2R's viewpoints, the legs may cut corners)."""
+    dense, s = resample_path(path, 0.05)
+    legs = max(1, round(float(s[-1]) / REFERENCE_SPACING))
+    index = np.searchsorted(s, np.linspace(0.0, s[-1], legs + 1))
+    return [[float(v) for v in dense[min(i, len(dense) - 1)]] for i in index]
+
+
+def follow_path(grid, field: np.ndarray, start: np.ndarray, heading: float,
+                goal: np.ndarray) -> tuple[list[list[float]], list[int]] | None:
+    """Greedy VLN-CE follower of a geodesic distance field (metres to the goal, per grid cell):
+    of the 24 headings reachable by 15 deg turns, take the one whose free 0.25 m step lands on
+    the lowest field value (+ TURN_PENALTY per turn), turn there the short way, step; STOP within
+    FOLLOWER_STOP_RADIUS (horizontal) of the goal. Returns (locations at the start and after
+    every forward step, actions), or None when it does not arrive within MAX_FOLLOWER_STEPS."""
+    from waypoint_vln.sim.agent import AgentState, move_forward
+
+    turns = np.arange(24)
+    turn_count = np.minimum(turns, 24 - turns)
+    fractions = np.array([0.5, 1.0])[:, None, None]
+    state = AgentState(start, heading)
+    locations = [[float(v) for v in state.position]]
+    actions: list[int] = []
+    while len(actions) < MAX_FOLLOWER_STEPS:
+        here = state.position
+        if np.linalg.norm((here - goal)[[0, 2]]) < FOLLOWER_STOP_RADIUS:
+            actions.append(0)
+            return locations, actions
+        headings = state.heading + turns * TURN_STEP
+        step = np.stack([-np.sin(headings), np.zeros(24), -np.cos(headings)], 1) * FORWARD_STEP
+        probes = here + fractions * step
+        free = grid.is_navigable(probes).all(axis=0)
+        rows, cols = grid.world_to_cell(probes[-1])
+        inside = (rows >= 0) & (rows < field.shape[0]) & (cols >= 0) & (cols < field.shape[1])
+        value = np.full(24, np.inf)
+        value[inside] = field[rows[inside], cols[inside]]
+        cost = np.where(free, value + TURN_PENALTY * turn_count, np.inf)
+        best = int(np.argmin(cost))
+        if not np.isfinite(cost[best]):
+            return None
+        actions.extend([2] * best if best <= 12 else [3] * (24 - best))
+        state, _ = move_forward(grid, AgentState(here, headings[best]), FORWARD_STEP, allow_sliding=True)
+        actions.append(1)
+        locations.append([float(v) for v in state.position])
+    return None
+
+
+def _sample_path(scene, sim, rooms: np.ndarray, landmark_cells: np.ndarray, rng, visible,
+                 avoid: list[tuple[np.ndarray, np.ndarray]]) -> PathRecord | None:
+    """One attempt at a path in the largest island (None when this attempt fails)."""
+    grid = sim.grid
+    island = grid.largest_island
+    near_landmark = landmark_cells[grid.islands.ravel()[landmark_cells] == island]
+    if len(near_landmark) and rng.random() < 0.85:
+        goal_cell = int(near_landmark[rng.integers(len(near_landmark))])
+    else:
+        cells = np.flatnonzero(grid.islands.ravel() == island)
+        goal_cell = int(cells[rng.integers(len(cells))])
+    goal_room = int(rooms.ravel()[goal_cell])
+    if goal_room < 0:
+        return None
+    goal = grid.cell_to_world(*np.unravel_index(goal_cell, grid.shape))
+    field = sim.geodesic.distance_field(goal).ravel()
+    target = min(MIN_GEODESIC + rng.exponential(GEODESIC_SCALE), MAX_GEODESIC)
+    ok = (field >= MIN_GEODESIC) & (field <= MAX_GEODESIC) & (rooms.ravel() >= 0) & (rooms.ravel() != goal_room)
+    candidates = np.flatnonzero(ok & (np.abs(field - target) < 0.5))
+    if len(candidates) == 0:
+        candidates = np.flatnonzero(ok)
+    if len(candidates) == 0:
+        return None
+    start = grid.cell_to_world(*np.unravel_index(int(candidates[rng.integers(len(candidates))]), grid.shape))
+    for a, b in avoid:
+        if np.linalg.norm(a - start) < NEW_PATH_DISTANCE and np.linalg.norm(b - goal) < NEW_PATH_DISTANCE:
+            return None
+    geodesic = float(sim.geodesic_distance(start, goal))
+    if not MIN_GEODESIC <= geodesic <= MAX_GEODESIC:
+        return None
+    path = sim.shortest_path(start, goal)
+    if len(path) < 2:
+        return None
+    heading = float(rng.uniform(-math.pi, math.pi))
+    def room_of(points: np.ndarray) -> np.ndarray:
+        r, c = grid.world_to_cell(points)
+        inside = (r >= 0) & (r < grid.shape[0]) & (c >= 0) & (c < grid.shape[1])
+        return np.where(inside, rooms[np.clip(r, 0, grid.shape[0] - 1), np.clip(c, 0, grid.shape[1] - 1)], -1)
+
+    texts = generate_instructions(scene, path, heading, rng, count=INSTRUCTIONS_PER_PATH, is_visible=visible, room_of=room_of)
+    if texts is None:
+        return None
+    followed = follow_path(grid, sim.geodesic.distance_field(goal), start, heading, goal)
+    if followed is None:
+        return None
+    locations, actions = followed
+    return PathRecord([float(v) for v in start], heading, [float(v) for v in goal], geodesic,
+                      reference_points(path), texts, locations, actions)
+
+
+def generate_scene(out_dir: str, seed: int, k: int, counts: dict[str, int]) -> tuple[int, str, dict[str, list[PathRecord]]]:
+    """Build scene k, save it under `out_dir/scenes`, and sample its paths: (k, scene_id, {split: paths})."""
+    from waypoint_vln.sim.procgen import generate_house
+    from waypoint_vln.sim.simulator import Simulator
+
+    scene = generate_house(house_seed(seed, k))
+    missing = check_vocabulary(scene)
+    if missing:
+        raise BenchmarkError(f"scene {scene.name}: words {missing} are not in the R2R vocabulary; "
+                             "the instruction generator can only use R2R words")
+    scene_id = scene_id_of(scene.name)
+    path = Path(out_dir) / "scenes" / scene_id
+    scene.save(path)
+    sim = Simulator.from_scene_file(path)
+    scene = sim.scene
+    rooms = _room_raster(scene, sim.grid)
+    landmarks = _landmark_cells(scene, sim.grid)
+    visible = make_visibility(scene.mesh)
+    rng = seeding.rng(seed, 4, k)
+    out: dict[str, list[PathRecord]] = {}
+    taken: list[tuple[np.ndarray, np.ndarray]] = []
+    for split, wanted in counts.items():
+        avoid = taken if split == "val_seen" else []
+        records: list[PathRecord] = []
+        for _ in range(wanted * TRIES_PER_PATH):
+            if len(records) == wanted:
+                break
+            record = _sample_path(scene, sim, rooms, landmarks, rng, visible, avoid)
+            if record is not None:
+                records.append(record)
+        if len(records) < wanted:
+            raise BenchmarkError(f"scene {scene.name}: found only {len(records)} of {wanted} {split} paths "
+                                 f"in {wanted * TRIES_PER_PATH} tries")
+        taken.extend((np.array(r.start), np.array(r.goal)) for r in records)
+        out[split] = records
+    return k, scene_id, out
+
+
+def _generate_scene_star(args) -> tuple[int, str, dict[str, list[PathRecord]]]:
+    return generate_scene(*args)
+
+
+# ---------------------------------------------------------------- assembly
+
+
+def _episodes(split: str, scene_paths: list[tuple[str, list[PathRecord]]], next_trajectory: int,
+              with_goals: bool) -> tuple[list[Episode], dict[str, GroundTruth], int]:
+    from waypoint_vln.sim.agent import heading_to_quaternion
+
+    vocab = r2r_vocab()
+    episodes: list[Episode] = []
+    ground_truth: dict[str, GroundTruth] = {}
+    for scene_id, records in scene_paths:
+        for record in records:
+            for text in record.instructions:
+                ep = Episode(
+                    episode_id=len(episodes) + 1,
+                    trajectory_id=next_trajectory,
+                    scene_id=scene_id,
+                    start_position=list(record.start),
+                    start_rotation=heading_to_quaternion(record.heading),
+                    instruction=Instruction(text, vocab.encode(text)),
+                )
+                if with_goals:
+                    ep.goals = [Goal(list(record.goal), GOAL_RADIUS)]
+                    ep.reference_path = record.reference_path
+                    ep.info = {"geodesic_distance": record.geodesic}
+                episodes.append(ep)
+                ground_truth[str(ep.episode_id)] = GroundTruth(record.locations, record.actions, record.actions.count(1))
+            next_trajectory += 1
+    return episodes, ground_truth, next_trajectory
+
+
+def generate_benchmark(out_dir: str | Path, profile: str | Profile = "tiny", seed: int = 0, workers: int = 2,
+                       progress: Callable[[int, int], None] | None = None) -> dict:
+    """Generate the benchmark into `out_dir` (see the module docstring); returns the summary
+    written to `out_dir/benchmark.json`. `progress(done, total)` is called after every scene."""
+    profile = PROFILES[profile] if isinstance(profile, str) else profile
+    out_dir = Path(out_dir)
+    started = time.perf_counter()
+    jobs = [(str(out_dir), seed, k, profile.paths_for(k)) for k in range(profile.scene_count)]
+    results = []
+    if workers <= 1:
+        for i, job in enumerate(jobs):
+            results.append(_generate_scene_star(job))
+            if progress:
+                progress(i + 1, len(jobs))
+    else:
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            for i, result in enumerate(pool.imap_unordered(_generate_scene_star, jobs)):
+                results.append(result)
+                if progress:
+                    progress(i + 1, len(jobs))
+    results.sort(key=lambda r: r[0])
+    vocab = r2r_vocab()
+    summary: dict = {"profile": asdict(profile), "seed": seed, "splits": {}}
+    trajectory = 1
+    for split in SPLITS:
+        scene_paths = [(scene_id, paths[split]) for _, scene_id, paths in results if split in paths]
+        episodes, gt, trajectory_after = _episodes(split, scene_paths, trajectory, with_goals=split != "test")
+        if split == "test":
+            write_split(out_dir, split, episodes, vocab)
+            withheld, withheld_gt, _ = _episodes(split, scene_paths, trajectory, with_goals=True)
+            write_split(out_dir, WITHHELD_SPLIT, withheld, vocab, withheld_gt)
+        else:
+            write_split(out_dir, split, episodes, vocab, gt)
+        trajectory = trajectory_after
+        summary["splits"][split] = {"scenes": [s for s, _ in scene_paths], "episodes": len(episodes),
+                                    "paths": sum(len(p) for _, p in scene_paths)}
+    summary["seconds"] = time.perf_counter() - started
+    write_json(out_dir / "benchmark.json", summary, indent=1)
+    return summary
