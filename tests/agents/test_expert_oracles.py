@@ -99,3 +99,19 @@ def test_oracles_refuse_wrong_navigator_and_missing_goal(house):
     with pytest.raises(ValueError, match="no goal"):
         OracleWaypointAgent("cn").reset(no_goal, env)
     assert OracleLowLevelAgent.action_space == "lowlevel" and STOP == 0
+
+
+def test_oracles_succeed_on_a_real_glb_scene(tmp_path):
+    """habitat-sim's simple_room test asset (z-up, converted by its stage config)."""
+    from pathlib import Path
+
+    from waypoint_vln.sim.simulator import Simulator
+
+    path = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "external_scenes" / "simple_room.glb"
+    sim = Simulator.from_scene_file(path, worlds.TINY_SIM, cache_dir=tmp_path)
+    episodes = worlds.sampled_episodes(sim, "simple_room.glb", 3, seed=1, min_distance=3.0)
+    for env, agent in ((WaypointNavEnv(EnvConfig(allow_sliding=True), episodes, sim_factory=lambda s: sim), OracleWaypointAgent("cn")),
+                       (LowLevelNavEnv(EnvConfig(allow_sliding=True), episodes, sim_factory=lambda s: sim), OracleLowLevelAgent())):
+        for ep in episodes:
+            info = run_episode(env, agent, ep.episode_id)
+            assert info["success"], (type(agent).__name__, ep.episode_id, info["distance_to_goal"])
