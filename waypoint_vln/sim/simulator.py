@@ -153,6 +153,12 @@ class Simulator:
                                               depth_max=c.depth_max, threads=c.render_threads)
         return self._renderer
 
+    def close(self) -> None:
+        """Release the renderer's worker threads (a later `observe` builds a new renderer)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
     def observe(self) -> dict[str, np.ndarray]:
         """Panorama at the current pose: {"rgb": uint8[12, H, W, 3], "depth": float32[12, H', W', 1]}."""
         return self.renderer.render(self.state.position, self.state.heading)
