@@ -7,8 +7,9 @@ Two stages:
    within 1.5 m of the path, visible from it) and the stop landmark (an object within 1.0 m of the
    goal). Every room and object is named so that it is unambiguous at that point: an object by
    category, or colour + category when its room holds another object of that category; a room
-   entered next to another room of the same type by its side ("the bedroom on the left") or by
-   an object only it holds ("the bedroom with the bed"). When the goal or a room on the way cannot
+   entered next to another room of the same type by its side as seen from 1 m before the door
+   ("the bedroom on the left": its centre lies left of every rival's) or by an object category
+   only it holds ("the bedroom with the desk"). When the goal or a room on the way cannot
    be identified, `plan_route` returns None and the caller picks another path.
 2. `realize(plan, rng)` words the events with random templates and synonyms; all words are in the
    R2R vocabulary (`check_vocabulary`). `generate_instructions` gives `count` distinct texts.
@@ -206,12 +207,14 @@ def _room_phrase(scene, room, previous, seen_types: set[str], entry_xz: np.ndarr
     if not rivals:
         return words
 
-    def side(r) -> float:
+    def bearing(r) -> float:
         return _wrap(_heading(r.centroid - entry_xz) - heading)
 
-    own = side(room)
-    if all(np.sign(side(r)) != np.sign(own) for r in rivals):
-        return f"{words} on the {'left' if own > 0 else 'right'}"
+    own, others = bearing(room), [bearing(r) for r in rivals]
+    if own > max(others):
+        return f"{words} on the left"
+    if own < min(others):
+        return f"{words} on the right"
     rival_categories = {o.category for r in rivals for o in scene.objects_in(r.id)}
     unique = sorted({o.category for o in scene.objects_in(room.id)} - rival_categories)
     if unique:
@@ -257,9 +260,10 @@ def plan_route(scene, path: np.ndarray, start_heading: float, is_visible: Visibi
             events.append(Event("exit", s_out, room=room_words(room.type)))
         elif k > 0:
             i = int(np.searchsorted(s, s_in))
-            d = points[min(i + 3, len(points) - 1)] - points[max(i - 3, 0)]
+            before = max(i - int(1.0 / SAMPLE_STEP), 0)
+            d = points[i] - points[before]
             seen = {r.type for r, _, _ in visits[:k]}
-            phrase = _room_phrase(scene, room, visits[k - 1][0], seen, points[i][[0, 2]], _heading(d[[0, 2]]))
+            phrase = _room_phrase(scene, room, visits[k - 1][0], seen, points[before][[0, 2]], _heading(d[[0, 2]]))
             if phrase is None:
                 return None
             events.append(Event("through" if k < len(visits) - 1 else "enter", s_in, room=phrase))
