@@ -1,0 +1,354 @@
+"""Run any agent over a split and write a run directory of per-episode records and summaries.
+
+`evaluate(agent_factory, split, out_dir, config, workers)` runs every episode exactly once with
+`workers` processes. Each worker builds one agent (`agent_factory()`, a picklable callable) and one
+env (`WaypointNavEnv` with `config.navigator` for "waypoint" agents, `LowLevelNavEnv` for
+"lowlevel" ones); an episode's result depends only on the episode, so 1 and N workers give
+identical files (deterministic agents reseed per episode or carry no state across episodes).
+
+Run directory:
+- `episodes.jsonl`: one JSON object per episode in split order: episode_id, scene_id, instruction,
+  the trajectory record (positions, headings, actions, waypoints, commands, stopped, collisions)
+  and `metrics` (docs/metrics.md).
+- `summary.json`: mean of every metric over the episodes (VLN-CE `stats_*.json` style, flat) plus
+  `num_episodes`; `summary.md`: the same as a markdown table; `run.json`: what was run.
+- `predictions.json`: VLN-CE leaderboard format {episode_id: [{"position", "heading", "stop"}]},
+  one entry per recorded pose from the start state; `stop` is true on the last entry of an episode
+  that called STOP.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import math
+import multiprocessing
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from waypoint_vln.eval.metrics import DTW_METHODS, SUCCESS_DISTANCE, episode_metrics, path_length
+from waypoint_vln.eval.motion_model import MotionModel, execution_time
+from waypoint_vln.eval.sct import RRTStarConfig, minimal_time, sct
+from waypoint_vln.fileio import atomic_write_text, read_json, write_json
+
+METRICS = (
+    ("path_length", "TL", "m"),
+    ("distance_to_goal", "NE", "m"),
+    ("oracle_distance_to_goal", "oracle NE", "m"),
+    ("oracle_success", "OS", "fraction"),
+    ("success", "SR", "fraction"),
+    ("spl", "SPL", "fraction"),
+    ("ndtw", "nDTW", "fraction"),
+    ("sdtw", "SDTW", "fraction"),
+    ("eet", "EET", "s"),
+    ("minimal_time", "T (RRT*)", "s"),
+    ("sct", "SCT", "fraction"),
+    ("steps_taken", "steps", "agent steps"),
+    ("collisions", "collisions", "motions"),
+)
+"""(key, short name, unit) of every per-episode metric, in table order."""
+
+
+@dataclasses.dataclass(frozen=True)
+class EvalConfig:
+    """How episodes are run and scored (part of run.json)."""
+
+    navigator: str = "cn"
+    """Navigator of the waypoint env: "cn" (continuous) or "dn" (discrete); unused for low-level agents."""
+    allow_sliding: bool = True
+    """Slide along obstacles (VLN-CE evaluates with sliding on)."""
+    rgb_size: int = 64
+    """Side of each RGB frame (pixels); must match what a learned agent was trained with."""
+    depth_size: int = 64
+    """Side of each depth frame (pixels)."""
+    max_waypoint_steps: int = 200
+    max_lowlevel_steps: int = 500
+    dtw_method: str = "exact"
+    """nDTW: "exact" DTW or VLN-CE's "fastdtw" approximation."""
+    robot: str = "locobot-movebase"
+    """Motion model for EET and SCT: a built-in profile name or a YAML profile path."""
+    compute_sct: bool = True
+    """Run RRT* for T and SCT (cached per episode and motion model)."""
+    rrt_iterations: int = RRTStarConfig.iterations
+    """RRT* iterations per episode."""
+
+    def validate(self) -> None:
+        if self.navigator not in ("cn", "dn"):
+            raise ValueError(f"EvalConfig.navigator: expected 'cn' or 'dn', got {self.navigator!r}")
+        if self.dtw_method not in DTW_METHODS:
+            raise ValueError(f"EvalConfig.dtw_method: expected one of {DTW_METHODS}, got {self.dtw_method!r}")
+
+
+# ---------------------------------------------------------------- built-in agents
+
+
+def _oracle_waypoint(navigator: str):
+    from waypoint_vln.agents.oracle import OracleWaypointAgent
+
+    return OracleWaypointAgent(navigator)
+
+
+def _oracle_lowlevel():
+    from waypoint_vln.agents.oracle import OracleLowLevelAgent
+
+    return OracleLowLevelAgent()
+
+
+def _random(seed: int):
+    from waypoint_vln.agents.baselines import RandomWaypointAgent
+
+    return RandomWaypointAgent(seed=seed)
+
+
+def _forward():
+    from waypoint_vln.agents.baselines import ForwardOnlyAgent
+
+    return ForwardOnlyAgent()
+
+
+BUILTIN_AGENTS = ("oracle-cn", "oracle-dn", "oracle-lowlevel", "random", "forward")
+
+
+def builtin_agent(name: str, seed: int = 0) -> tuple[Callable[[], Any], str]:
+    """(picklable agent factory, navigator) of a built-in agent name (see BUILTIN_AGENTS)."""
+    table = {
+        "oracle-cn": (functools.partial(_oracle_waypoint, "cn"), "cn"),
+        "oracle-dn": (functools.partial(_oracle_waypoint, "dn"), "dn"),
+        "oracle-lowlevel": (_oracle_lowlevel, "cn"),
+        "random": (functools.partial(_random, seed), "cn"),
+        "forward": (_forward, "cn"),
+    }
+    if name not in table:
+        raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(BUILTIN_AGENTS)}")
+    return table[name]
+
+
+# ---------------------------------------------------------------- one episode
+
+
+class _EpisodeRunner:
+    """One worker's agent, env, motion model and ground truth."""
+
+    def __init__(self, agent_factory, episodes, scenes_dir, ground_truth, config: EvalConfig, sct_cache):
+        from waypoint_vln.env.base import EnvConfig
+
+        self.agent = agent_factory()
+        self.episodes = {str(e.episode_id): e for e in episodes}
+        self.ground_truth = ground_truth
+        self.config = config
+        self.model = MotionModel.load(config.robot)
+        self.rrt = RRTStarConfig(iterations=config.rrt_iterations)
+        self.sct_cache = sct_cache
+        env_config = EnvConfig(
+            navigator=config.navigator, allow_sliding=config.allow_sliding, rgb_size=config.rgb_size,
+            depth_size=config.depth_size, max_waypoint_steps=config.max_waypoint_steps,
+            max_lowlevel_steps=config.max_lowlevel_steps,
+        )
+        if self.agent.action_space == "waypoint":
+            from waypoint_vln.env.waypoint_env import WaypointNavEnv as env_class
+        elif self.agent.action_space == "lowlevel":
+            from waypoint_vln.env.lowlevel_env import LowLevelNavEnv as env_class
+        else:
+            raise ValueError(f"agent {type(self.agent).__name__}: action_space must be 'waypoint' or 'lowlevel', got {self.agent.action_space!r}")
+        self.env = env_class(env_config, episodes, scenes_dir=scenes_dir)
+
+    def run(self, episode_id: str) -> dict:
+        episode = self.episodes[episode_id]
+        observations, _ = self.env.reset(options={"episode_id": episode.episode_id})
+        self.agent.reset(episode, self.env)
+        steps, done = 0, False
+        while not done:
+            observations, _, terminated, truncated, info = self.env.step(self.agent.act(observations))
+            steps += 1
+            done = terminated or truncated
+        trajectory = info["trajectory"]
+        record = {"episode_id": episode.episode_id, "scene_id": episode.scene_id,
+                  "instruction": episode.instruction.instruction_text, **trajectory.to_dict()}
+        record["metrics"] = self._metrics(episode, trajectory, steps)
+        return record
+
+    def _metrics(self, episode, trajectory, steps: int) -> dict:
+        eet = execution_time(trajectory.commands, self.model, merge_turns=bool(trajectory.actions))
+        metrics: dict[str, float | None] = {key: None for key, _, _ in METRICS}
+        metrics.update(path_length=path_length(trajectory.positions), eet=eet, steps_taken=float(steps),
+                       collisions=float(trajectory.collisions))
+        goal = episode.goal_position
+        if goal is None:  # test split: no goal, no success-based metrics
+            return metrics
+        sim = self.env.sim
+        distances = np.array([sim.geodesic_distance(p, goal) for p in trajectory.positions])
+        truth = self.ground_truth.get(str(episode.episode_id))
+        reference = truth.locations if truth is not None else episode.reference_path
+        metrics.update(episode_metrics(trajectory.positions, distances, trajectory.stopped, float(distances[0]),
+                                       reference, SUCCESS_DISTANCE, self.config.dtw_method))
+        if self.config.compute_sct:
+            t = minimal_time(sim, episode, self.model, self.rrt, self.sct_cache)
+            metrics["minimal_time"] = t if math.isfinite(t) else None
+            metrics["sct"] = sct(metrics["success"], eet, t)
+        return _finite_or_none(metrics)
+
+
+def _finite_or_none(metrics: dict) -> dict:
+    return {k: (None if v is None or not math.isfinite(v) else float(v)) for k, v in metrics.items()}
+
+
+_RUNNER: _EpisodeRunner | None = None
+
+
+def _init_worker(*args) -> None:
+    global _RUNNER
+    _RUNNER = _EpisodeRunner(*args)
+
+
+def _run_in_worker(episode_id: str) -> dict:
+    return _RUNNER.run(episode_id)
+
+
+# ---------------------------------------------------------------- a whole split
+
+
+def summarize(records: Sequence[dict]) -> dict:
+    """Mean of every metric over the episodes where it is defined, plus `num_episodes`."""
+    summary: dict[str, float | int | None] = {}
+    for key, _, _ in METRICS:
+        values = [r["metrics"][key] for r in records if r["metrics"].get(key) is not None]
+        summary[key] = float(np.mean(values)) if values else None
+    summary["num_episodes"] = len(records)
+    return summary
+
+
+def predictions(records: Sequence[dict]) -> dict:
+    """VLN-CE leaderboard predictions of the run (see module docstring)."""
+    out = {}
+    for r in records:
+        n = len(r["positions"])
+        out[str(r["episode_id"])] = [
+            {"position": p, "heading": h, "stop": bool(r["stopped"] and i == n - 1)}
+            for i, (p, h) in enumerate(zip(r["positions"], r["headings"], strict=True))
+        ]
+    return out
+
+
+def _format(value, unit: str) -> str:
+    if value is None:
+        return "-"
+    return f"{100 * value:.1f}" if unit == "fraction" else f"{value:.2f}"
+
+
+def markdown_table(summaries: dict[str, dict]) -> str:
+    """Markdown table with one column per run (fractions shown as percentages)."""
+    names = list(summaries)
+    lines = ["| metric | unit | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
+    for key, short, unit in METRICS:
+        shown_unit = "%" if unit == "fraction" else unit
+        lines.append(f"| {short} | {shown_unit} | " + " | ".join(_format(s.get(key), unit) for s in summaries.values()) + " |")
+    lines.append("| episodes | | " + " | ".join(str(s.get("num_episodes", "-")) for s in summaries.values()) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def compare_runs(run_dirs: Sequence[str | Path]) -> str:
+    """Side-by-side markdown table of the `summary.json` of several run directories."""
+    summaries = {}
+    for run_dir in run_dirs:
+        path = Path(run_dir) / "summary.json"
+        if not path.exists():
+            raise FileNotFoundError(f"{path}: not a run directory (no summary.json); run `waypoint-vln eval --out {run_dir}` first")
+        summaries[Path(run_dir).name or str(run_dir)] = read_json(path)
+    return markdown_table(summaries)
+
+
+def read_records(run_dir: str | Path) -> list[dict]:
+    """The per-episode records of a run directory (`episodes.jsonl`)."""
+    path = Path(run_dir) / "episodes.jsonl"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: not a run directory (no episodes.jsonl)")
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def evaluate(
+    agent_factory: Callable[[], Any],
+    split,
+    out_dir: str | Path,
+    config: EvalConfig = EvalConfig(),
+    workers: int = 1,
+    max_episodes: int | None = None,
+    sct_cache: str | Path | None = None,
+    progress: bool = True,
+    description: str = "",
+) -> dict:
+    """Evaluate the agent built by `agent_factory` on `split` (a `data.episodes.Split`).
+
+    workers: processes (1 = in this process); max_episodes: the first K episodes of the split;
+    sct_cache: folder of cached RRT* times (default `out_dir/sct_cache`). Writes the run directory
+    (module docstring) and returns the summary dict.
+    """
+    config.validate()
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    episodes = list(split.episodes[:max_episodes] if max_episodes is not None else split.episodes)
+    if not episodes:
+        raise ValueError(f"split {split.name}: no episodes to evaluate")
+    ids = [str(e.episode_id) for e in episodes]
+    if len(set(ids)) != len(ids):
+        raise ValueError(f"split {split.name}: duplicate episode ids; each episode must be evaluated exactly once")
+    out_dir = Path(out_dir)
+    sct_cache = Path(sct_cache) if sct_cache is not None else out_dir / "sct_cache"
+    init_args = (agent_factory, episodes, split.scenes_dir, split.ground_truth, config, sct_cache)
+    started = time.perf_counter()
+    records: dict[str, dict] = {}
+    with _progress_bar(progress, len(ids), description or f"eval {split.name}") as advance:
+        if workers == 1:
+            runner = _EpisodeRunner(*init_args)
+            for episode_id in ids:
+                records[episode_id] = runner.run(episode_id)
+                advance()
+        else:
+            context = multiprocessing.get_context("forkserver")
+            with context.Pool(min(workers, len(ids)), initializer=_init_worker, initargs=init_args) as pool:
+                for record in pool.imap_unordered(_run_in_worker, ids):
+                    records[str(record["episode_id"])] = record
+                    advance()
+    seconds = time.perf_counter() - started
+    ordered = [records[i] for i in ids]
+    summary = summarize(ordered)
+    atomic_write_text(out_dir / "episodes.jsonl", "".join(json.dumps(r) + "\n" for r in ordered))
+    write_json(out_dir / "summary.json", summary, indent=2)
+    atomic_write_text(out_dir / "summary.md", markdown_table({out_dir.name or "run": summary}))
+    write_json(out_dir / "predictions.json", predictions(ordered))
+    write_json(out_dir / "run.json", {"split": split.name, "agent": description, "workers": workers,
+                                      "episodes": len(ids), "seconds": seconds, "config": dataclasses.asdict(config)}, indent=2)
+    return summary
+
+
+class _progress_bar:
+    """Context manager yielding an `advance()` callable (a rich progress bar, or nothing)."""
+
+    def __init__(self, enabled: bool, total: int, description: str):
+        self.enabled, self.total, self.description = enabled, total, description
+
+    def __enter__(self):
+        if not self.enabled:
+            return lambda: None
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                            TimeElapsedColumn(), TimeRemainingColumn())
+        self.bar.__enter__()
+        task = self.bar.add_task(self.description, total=self.total)
+        return lambda: self.bar.advance(task)
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self.bar.__exit__(*exc)
