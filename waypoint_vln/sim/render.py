@@ -40,25 +40,15 @@ def _as_size(size: int | tuple[int, int], what: str) -> tuple[int, int]:
     return int(h), int(w)
 
 
-def rotation_y(angle: float) -> np.ndarray:
-    """3x3 rotation about +y by `angle` radians (CCW seen from above): -z turns towards -x."""
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+def camera_directions(size: tuple[int, int], hfov_deg: float, heading: float = 0.0) -> np.ndarray:
+    """float32[12 * H * W, 3] world ray directions, frame-major then row (top first), column.
 
-
-def camera_directions(size: tuple[int, int], hfov_deg: float, n_frames: int = N_FRAMES) -> np.ndarray:
-    """float32[n_frames * H * W, 3] ray directions at heading 0, frame-major then row, column.
-
-    Frame i looks along heading i * 30 deg; each direction has unit component along its
+    Frame i looks along heading + i * 30 deg; each direction has unit component along its
     frame's optical axis (so a hit distance along it is the z-depth)."""
-    h, w = size
-    focal = (w / 2) / math.tan(math.radians(hfov_deg) / 2)
-    cols = (np.arange(w) + 0.5 - w / 2) / focal
-    rows = -(np.arange(h) + 0.5 - h / 2) / focal
-    x, y = np.meshgrid(cols, rows)
-    local = np.stack([x, y, -np.ones_like(x)], axis=-1).reshape(-1, 3)  # camera looks along -z
-    frames = [local @ rotation_y(math.radians(FRAME_STEP_DEG * i)).T for i in range(n_frames)]
-    return np.ascontiguousarray(np.concatenate(frames), dtype=np.float32)
+    layout = _Layout(size, hfov_deg)
+    out = np.empty((N_FRAMES * layout.per_frame, 3), np.float32)
+    layout.rotate(heading, 0, N_FRAMES, out)
+    return out
 
 
 class PanoramaRenderer:
@@ -106,16 +96,16 @@ class PanoramaRenderer:
             self._pool = None
 
     def directions(self, size: tuple[int, int], heading: float = 0.0) -> np.ndarray:
-        """float32[12 * H * W, 3] world ray directions for `heading` (a new array)."""
+        """float32[12 * H * W, 3] world ray directions at `heading` (a new array)."""
         layout = self._layout(size)
-        out = np.empty_like(layout.base)
-        layout.rotate(heading, 0, len(out), out)
+        out = np.empty((N_FRAMES * layout.per_frame, 3), np.float32)
+        layout.rotate(heading, 0, N_FRAMES, out)
         return out
 
     def _layout(self, size: tuple[int, int]) -> _Layout:
         layout = self._layouts.get(size)
         if layout is None:
-            layout = self._layouts[size] = _Layout(camera_directions(size, self.hfov_deg))
+            layout = self._layouts[size] = _Layout(size, self.hfov_deg)
         return layout
 
     def camera_origin(self, position) -> np.ndarray:
@@ -146,7 +136,7 @@ class PanoramaRenderer:
             layout, f0, f1, per_frame, rgb_out, depth_out = task
             lo, hi = f0 * per_frame, f1 * per_frame
             directions, origins = layout.directions[lo:hi], layout.origins[lo:hi]
-            layout.rotate(heading, lo, hi, directions)
+            layout.rotate(heading, f0, f1, directions)
             origins[:] = origin
             self._shade_chunk(directions, origins, floor_y, f0, f1, rgb_out, depth_out)
 
@@ -183,22 +173,35 @@ class PanoramaRenderer:
 
 
 class _Layout:
-    """One camera layout: heading-0 directions (as columns, for a fast rotation about y) and
-    reusable ray buffers (so a renderer renders one panorama at a time)."""
+    """One camera layout: the camera-frame directions of one frame (pixel centres, camera
+    looking along -z, +y up) and reusable ray buffers for all frames (so a renderer renders one
+    panorama at a time). Frame i at heading h is the camera frame rotated by h + i * 30 deg; the
+    angle is summed before the rotation, so frame i at h equals frame 0 at h + i * 30 deg
+    bit for bit."""
 
-    def __init__(self, base: np.ndarray) -> None:
-        self.base = base
-        self.bx, self.bz = np.ascontiguousarray(base[:, 0]), np.ascontiguousarray(base[:, 2])
-        self.directions = base.copy()  # y components never change under a rotation about y
-        self.origins = np.empty_like(base)
+    def __init__(self, size: tuple[int, int], hfov_deg: float) -> None:
+        h, w = size
+        focal = (w / 2) / math.tan(math.radians(hfov_deg) / 2)
+        x, y = np.meshgrid((np.arange(w) + 0.5 - w / 2) / focal, -(np.arange(h) + 0.5 - h / 2) / focal)
+        self.per_frame = h * w
+        self.lx = np.ascontiguousarray(x.ravel(), dtype=np.float32)
+        self.ly = np.ascontiguousarray(y.ravel(), dtype=np.float32)
+        self.directions = np.empty((N_FRAMES * self.per_frame, 3), np.float32)
+        self.origins = np.empty_like(self.directions)
 
-    def rotate(self, heading: float, lo: int, hi: int, out: np.ndarray) -> None:
-        """out[:] = rotation_y(heading) applied to base[lo:hi] (out has hi - lo rows)."""
-        c, s = np.float32(math.cos(heading)), np.float32(math.sin(heading))
-        bx, bz = self.bx[lo:hi], self.bz[lo:hi]
-        out[:, 0] = bx * c + bz * s
-        out[:, 1] = self.base[lo:hi, 1]
-        out[:, 2] = bz * c - bx * s
+    def rotate(self, heading: float, f0: int, f1: int, out: np.ndarray) -> None:
+        """out[:] = directions of frames f0..f1-1 at `heading` ((f1 - f0) * H * W rows)."""
+        n = self.per_frame
+        for k, i in enumerate(range(f0, f1)):
+            angle = heading + math.radians(FRAME_STEP_DEG * i)
+            c, s = np.float32(math.cos(angle)), np.float32(math.sin(angle))
+            rows = out[k * n:(k + 1) * n]
+            # camera (x, y, -1) rotated about +y: x' = x c - s, z' = -x s - c
+            np.multiply(self.lx, c, out=rows[:, 0])
+            rows[:, 0] -= s
+            rows[:, 1] = self.ly
+            np.multiply(self.lx, -s, out=rows[:, 2])
+            rows[:, 2] -= c
 
 
 def _face_shading(triangles: np.ndarray) -> np.ndarray:

@@ -346,8 +346,10 @@ def _export_glb(scene: Scene) -> bytes:
         else:
             from PIL import Image
 
-            visual = trimesh.visual.TextureVisuals(
-                uv=scene.face_uv[sel].reshape(-1, 2), image=Image.fromarray(scene.textures[group]))
+            material = trimesh.visual.material.PBRMaterial(
+                baseColorTexture=Image.fromarray(scene.textures[group]),
+                baseColorFactor=[255, 255, 255, 255], metallicFactor=0.0, roughnessFactor=1.0)
+            visual = trimesh.visual.TextureVisuals(uv=scene.face_uv[sel].reshape(-1, 2), material=material)
             part = trimesh.Trimesh(vertices, faces, visual=visual, process=False)
         name = "colors" if group < 0 else f"texture_{group:04d}"
         out.add_geometry(part, geom_name=name, node_name=name)
