@@ -30,6 +30,7 @@ class GeodesicOracle:
         self.grid = grid
         self.cache_size = int(cache_size)
         self._fields: OrderedDict[tuple[int, ...], np.ndarray] = OrderedDict()
+        self._goal_keys: dict[bytes, tuple[int, ...]] = {}   # exact goal coordinates -> cells
 
     # ------------------------------------------------------------------ fields
     def distance_field(self, goals) -> np.ndarray:
@@ -38,11 +39,18 @@ class GeodesicOracle:
         `goals` is a point [3] or points [N, 3]; goals off the walkable area are snapped (up to
         MAX_SNAP_DISTANCE m) or ignored. No usable goal gives an all-inf field.
         """
-        return self._field(self._goal_cells(goals))
-
-    def _goal_cells(self, goals) -> tuple[int, ...]:
-        """Sorted flat indices of the walkable cells of `goals` (snapped where needed)."""
         points = _as_points(goals, "goals")
+        raw = points.tobytes()
+        key = self._goal_keys.get(raw)
+        if key is None:
+            key = self._goal_cells(points)
+            if len(self._goal_keys) >= 4 * self.cache_size:
+                self._goal_keys.clear()
+            self._goal_keys[raw] = key
+        return self._field(key)
+
+    def _goal_cells(self, points: np.ndarray) -> tuple[int, ...]:
+        """Sorted flat indices of the walkable cells of goal `points` [N, 3] (snapped where needed)."""
         cols_n = self.grid.shape[1]
         cells = set()
         for point in points:

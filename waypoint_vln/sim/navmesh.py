@@ -152,15 +152,19 @@ class WalkableGrid:
         Raises `SnapError` naming the point when no walkable cell lies within `max_distance` m.
         """
         p = np.asarray(point, dtype=np.float64).reshape(3)
-        if not np.all(np.isfinite(p)):
+        x, z = float(p[0]), float(p[2])
+        if not (math.isfinite(x) and math.isfinite(z)):
             raise SnapError(f"cannot snap non-finite point {p.tolist()} onto the walkable area")
-        rows, cols = self.world_to_cell(p)
-        if self._inside(rows, cols) and self.walkable[rows, cols]:
-            return np.array([p[0], float(self.floor_y[rows, cols]), p[2]])
+        # Scalar arithmetic: this is on the hot path of every geodesic query.
+        rows = math.floor((z - self.origin[1]) / self.cell + 0.5)
+        cols = math.floor((x - self.origin[0]) / self.cell + 0.5)
+        inside = 0 <= rows < self.shape[0] and 0 <= cols < self.shape[1]
+        if inside and self.walkable[rows, cols]:
+            return np.array([x, float(self.floor_y[rows, cols]), z])
         if self.largest_island < 0:
             raise SnapError(f"cannot snap {p.tolist()}: the grid has no walkable cell")
-        r = int(np.clip(rows, 0, self.shape[0] - 1))
-        c = int(np.clip(cols, 0, self.shape[1] - 1))
+        r = min(max(rows, 0), self.shape[0] - 1)
+        c = min(max(cols, 0), self.shape[1] - 1)
         nr, nc = self._nearest_walkable_index()[:, r, c]
         snapped = self.cell_to_world(nr, nc)
         gap = math.hypot(snapped[0] - p[0], snapped[2] - p[2])

@@ -82,7 +82,9 @@ class Simulator:
         self.grid = grid if grid is not None else WalkableGrid.from_mesh(scene.mesh, **self.config.grid_params)
         if self.grid.largest_island < 0:
             name = getattr(scene, "name", "scene")
-            raise SnapError(f"{name}: the walkable grid is empty; no pose can be placed in it")
+            raise SnapError(f"{name}: the walkable grid is empty; no pose can be placed in it (floors "
+                            "must face up, i.e. wind counter-clockwise seen from above, and leave "
+                            f"{self.config.agent_radius} m of clearance)")
         self.geodesic = GeodesicOracle(self.grid)
         self._renderer = None
         self.state = AgentState(self._default_position(), 0.0)
