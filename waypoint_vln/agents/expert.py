@@ -2,12 +2,17 @@
 
 From the agent's pose: STOP when the geodesic distance to the goal is at most `stop_distance`
 (metres; default 0.5, well inside the 3 m success radius) or the goal is unreachable. Otherwise the
-target is the farthest point along the shortest path (sampled every `sample_spacing` m) that is
-within `max_r` metres (straight line) of the agent and in line of sight (every grid cell of the
-straight segment walkable). The waypoint is r = that distance clipped to [min_r, max_r] (WPN:
-0.25-4.0 m), or the fixed `step` (HPN: 0.25 m) toward it, and theta its bearing relative to the
-heading (radians, CCW positive), decomposed into the nearest 30-deg frame and an offset in
-[-15, 15] deg. Discrete heads quantise it with `WaypointAction.snapped`.
+target is the farthest point of a shortest path that the agent can walk to in a straight line
+within `max_r` metres: `max_r` along the path's first straight segment, or that segment's end (the
+corner where the path leaves the line of sight) when nearer. Found without tracing the path:
+`num_rays` (360) straight rays from the agent, each kept up to where the agent could no longer walk
+it (checked at the sub-steps of `sim.agent.move_forward`, every cell / 2, with no corner
+squeezing); a ray point p lies on a shortest path when |p - agent| + D(p) <= D(agent) + slack
+(D = the goal's geodesic distance field; slack max(5 cm, 2 %) for the grid's error), and the target
+is such a point with the smallest D(p). The waypoint is r = the distance to it clipped to
+[min_r, max_r] (WPN: 0.25-4.0 m), or the fixed `step` (HPN: 0.25 m) toward it, and theta its
+bearing relative to the heading (radians, CCW positive), decomposed into the nearest 30-deg frame
+and an offset in [-15, 15] deg. Discrete heads quantise it with `WaypointAction.snapped`.
 """
 
 from __future__ import annotations
@@ -19,8 +24,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from waypoint_vln.env.actions import WaypointAction, wrap_angle
+from waypoint_vln.sim.agent import SUBSTEP_CELLS
 
 if TYPE_CHECKING:
+    from waypoint_vln.sim.navmesh import WalkableGrid
     from waypoint_vln.sim.simulator import Simulator
 
 
@@ -36,16 +43,16 @@ class ExpertConfig:
     """Fixed waypoint distance (HPN: 0.25); None = the distance to the look-ahead point."""
     stop_distance: float = 0.5
     """STOP when the geodesic distance to the goal is at most this."""
-    sample_spacing: float = 0.1
-    """Spacing of the look-ahead candidates along the shortest path."""
+    num_rays: int = 360
+    """Rays cast from the agent to find the line-of-sight point closest to the goal (1 deg apart)."""
 
     def validate(self) -> None:
         if not 0 < self.min_r <= self.max_r:
             raise ValueError(f"ExpertConfig: need 0 < min_r <= max_r, got min_r={self.min_r}, max_r={self.max_r}")
         if self.step is not None and not self.step > 0:
             raise ValueError(f"ExpertConfig.step: must be > 0 metres or None, got {self.step}")
-        if not (self.stop_distance >= 0 and self.sample_spacing > 0):
-            raise ValueError("ExpertConfig: stop_distance must be >= 0 and sample_spacing > 0 metres")
+        if not (self.stop_distance >= 0 and self.num_rays >= 8):
+            raise ValueError("ExpertConfig: stop_distance must be >= 0 metres and num_rays >= 8")
 
 
 def bearing(position, heading: float, point) -> float:
@@ -54,14 +61,30 @@ def bearing(position, heading: float, point) -> float:
     return wrap_angle(math.atan2(-dx, -dz) - heading)
 
 
-def densify(path: np.ndarray, spacing: float) -> np.ndarray:
-    """Points along the polyline `path` [N, 3] about every `spacing` metres (vertices included)."""
-    points = [path[:1]]
-    for a, b in zip(path[:-1], path[1:], strict=True):
-        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / spacing))
-        t = np.arange(1, n + 1)[:, None] / n
-        points.append(a + t * (b - a))
-    return np.concatenate(points, axis=0)
+def walkable_rays(grid: WalkableGrid, position, headings: np.ndarray, length: float, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points along straight rays from `position` at world `headings` (radians) and which of them
+    the agent reaches walking straight out: (points float[R, n, 3], reachable bool[R, n]).
+
+    Points every `spacing` metres up to `length` (the last one exactly at `length`); a point is
+    reachable when it and every earlier point of its ray pass `grid.steps_are_walkable`.
+    """
+    position = np.asarray(position, dtype=np.float64).reshape(3)
+    count = max(1, math.ceil(length / spacing))
+    distances = np.minimum(np.arange(1, count + 1) * spacing, length)
+    directions = np.stack([-np.sin(headings), np.zeros_like(headings), -np.cos(headings)], axis=1)
+    points = position + distances[None, :, None] * directions[:, None, :]
+    # One chain per ray starting at the agent; the flat call's cross-ray transitions only touch
+    # each chain's first element (the agent itself), which is dropped.
+    chains = np.concatenate([np.broadcast_to(position, (len(headings), 1, 3)), points], axis=1)
+    steps = grid.steps_are_walkable(chains.reshape(-1, 3)).reshape(len(headings), count + 1)[:, 1:]
+    return points, np.logical_and.accumulate(steps, axis=1)
+
+
+_PATH_SLACK_M = 0.05
+_PATH_SLACK_FRACTION = 0.02
+"""A ray point counts as on a shortest path when going there straight and on from there is at
+most max(5 cm, 2 % of the straight distance) longer than the geodesic distance from the agent
+(absorbs the distance field's grid error)."""
 
 
 class WaypointExpert:
@@ -70,22 +93,29 @@ class WaypointExpert:
     def __init__(self, config: ExpertConfig | None = None) -> None:
         self.config = config or ExpertConfig()
         self.config.validate()
+        self._headings = np.arange(self.config.num_rays) * (2.0 * math.pi / self.config.num_rays)
 
     def lookahead_point(self, sim: Simulator, goal) -> np.ndarray | None:
-        """The farthest line-of-sight point of the shortest path within `max_r` of the agent;
-        None when the goal is unreachable."""
+        """The farthest shortest-path point the agent can walk to in a straight line within
+        `max_r`; None when the goal is unreachable or no such point is closer to it."""
+        grid = sim.grid
         position = np.asarray(sim.state.position, dtype=np.float64)
-        path = np.asarray(sim.shortest_path(position, np.asarray(goal, dtype=np.float64)), dtype=np.float64)
-        if path.ndim != 2 or len(path) == 0:
+        here = float(sim.geodesic_distance(position, goal))
+        field = sim.geodesic.distance_field(np.asarray(goal, dtype=np.float64))
+        points, reachable = walkable_rays(grid, position, self._headings, self.config.max_r, grid.cell * SUBSTEP_CELLS)
+        candidates = points[reachable]
+        if len(candidates) == 0 or not math.isfinite(here):
             return None
-        if len(path) == 1:
-            return path[0]
-        candidates = densify(path, self.config.sample_spacing)
-        within = np.flatnonzero(np.linalg.norm(candidates - position, axis=1) <= self.config.max_r)
-        for i in within[::-1]:
-            if i > 0 and sim.grid.segment_is_walkable(position, candidates[i]):
-                return candidates[i]
-        return candidates[1]
+        rows, cols = grid.world_to_cell(candidates)
+        remaining = field[rows, cols].astype(np.float64)
+        travelled = np.hypot(candidates[:, 0] - position[0], candidates[:, 2] - position[2])
+        # On a shortest path: walking there straight and then on costs no more than from here.
+        on_path = remaining + travelled <= here + np.maximum(_PATH_SLACK_M, _PATH_SLACK_FRACTION * travelled)
+        scores = np.where(on_path, remaining, np.inf)
+        best = int(np.argmin(scores))
+        if not scores[best] < here:
+            return None
+        return candidates[best]
 
     def next_waypoint(self, sim: Simulator, goal) -> WaypointAction:
         """STOP or the next waypoint from the simulator's current pose toward `goal`."""
@@ -97,6 +127,6 @@ class WaypointExpert:
         point = self.lookahead_point(sim, goal)
         if point is None:
             return WaypointAction.stop_action()
-        gap = float(np.linalg.norm(point - position))
+        gap = math.hypot(point[0] - position[0], point[2] - position[2])
         r = cfg.step if cfg.step is not None else min(max(gap, cfg.min_r), cfg.max_r)
         return WaypointAction.from_polar(r, bearing(position, sim.state.heading, point))

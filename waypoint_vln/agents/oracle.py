@@ -19,7 +19,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from waypoint_vln.agents.expert import ExpertConfig, WaypointExpert
+from waypoint_vln.agents.expert import ExpertConfig, WaypointExpert, walkable_rays
 from waypoint_vln.env.actions import (
     FORWARD_STEP_M,
     MOVE_FORWARD,
@@ -30,6 +30,8 @@ from waypoint_vln.env.actions import (
     WaypointAction,
 )
 from waypoint_vln.sim.agent import SUBSTEP_CELLS
+
+_NUM_HEADINGS = round(2 * math.pi / TURN_STEP_RAD)  # 24 headings 15 deg apart
 
 
 def _episode_goal(episode) -> np.ndarray:
@@ -90,14 +92,12 @@ class OracleLowLevelAgent:
         if not math.isfinite(here) or here <= self.stop_distance:
             return STOP
         headings = sim.state.heading + np.arange(_NUM_HEADINGS) * TURN_STEP_RAD
-        directions = np.stack([-np.sin(headings), np.zeros(_NUM_HEADINGS), -np.cos(headings)], axis=1)
-        # The sub-steps sim.agent.move_forward takes, so a "free" step never collides.
-        fractions = np.arange(1, _substeps(grid.cell) + 1) / _substeps(grid.cell)
-        samples = position + FORWARD_STEP_M * fractions[None, :, None] * directions[:, None, :]
-        free = grid.is_navigable(samples).all(axis=1)
-        rows, cols = grid.world_to_cell(samples[:, -1])
+        ends, reachable = walkable_rays(grid, position, headings, FORWARD_STEP_M, grid.cell * SUBSTEP_CELLS)
+        rows, cols = grid.world_to_cell(ends[:, -1])
         field = sim.geodesic.distance_field(self._goal)
-        values = np.where(free, field[np.clip(rows, 0, field.shape[0] - 1), np.clip(cols, 0, field.shape[1] - 1)], np.inf)
+        values = np.full(_NUM_HEADINGS, np.inf)
+        free = reachable[:, -1]  # walkable, hence inside the grid
+        values[free] = field[rows[free], cols[free]]
         best = int(np.argmin(values))
         if not math.isfinite(values[best]):
             return TURN_LEFT
@@ -105,9 +105,3 @@ class OracleLowLevelAgent:
             return MOVE_FORWARD
         return TURN_LEFT if best <= _NUM_HEADINGS // 2 else TURN_RIGHT
 
-
-_NUM_HEADINGS = round(2 * math.pi / TURN_STEP_RAD)
-
-
-def _substeps(cell: float) -> int:
-    return max(1, math.ceil(FORWARD_STEP_M / (cell * SUBSTEP_CELLS)))
