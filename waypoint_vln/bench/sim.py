@@ -2,7 +2,7 @@
 
 Rendering is measured on procedural house seed 0 at random navigable poses (fixed seed), with 2
 render threads; the raw Embree baseline casts exactly the rays of the same poses with the same
-thread split, its directions and origins prepared outside the timer.
+thread split, its directions and origins prepared outside the timer, interleaved with the renders.
 """
 
 from __future__ import annotations
@@ -34,23 +34,31 @@ def _time_render(renderer, poses) -> float:
     return (time.perf_counter() - start) / len(poses)
 
 
-def _time_raw_embree(renderer, poses) -> float:
-    """Seconds per panorama for bare `EmbreeScene.run` over the renderer's rays (same split)."""
+def _time_render_and_raw(renderer, poses) -> tuple[float, float]:
+    """(render, bare Embree) seconds per panorama over the same poses, interleaved pose by pose
+    so that load changes on a shared machine affect both alike. Bare Embree: `EmbreeScene.run`
+    over exactly the renderer's rays with the same split across threads, its directions and
+    origins prepared outside the timer."""
     size = renderer.rgb_size
-    per_thread = []
-    for position, heading in poses:
-        directions = renderer.directions(size, heading)
-        origins = np.empty_like(directions)
-        origins[:] = renderer.camera_origin(position)
-        half = (len(directions) // size[0] // size[1] // THREADS) * size[0] * size[1]
-        per_thread.append([(origins[:half], directions[:half]), (origins[half:], directions[half:])])
+    per_frame = size[0] * size[1]
+    bounds = np.linspace(0, 12, THREADS + 1).round().astype(int) * per_frame
     embree = renderer.embree
+    render_s = raw_s = 0.0
     with ThreadPoolExecutor(THREADS) as pool:
-        list(pool.map(lambda od: embree.run(od[0], od[1], output=1), per_thread[0]))
-        start = time.perf_counter()
-        for chunks in per_thread:
+        for k, (position, heading) in enumerate([poses[0], *poses]):
+            directions = renderer.directions(size, heading)
+            origins = np.empty_like(directions)
+            origins[:] = renderer.camera_origin(position)
+            chunks = [(origins[a:b], directions[a:b]) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+            start = time.perf_counter()
             list(pool.map(lambda od: embree.run(od[0], od[1], output=1), chunks))
-        return (time.perf_counter() - start) / len(poses)
+            middle = time.perf_counter()
+            renderer.render(position, heading)
+            end = time.perf_counter()
+            if k > 0:  # the first pose is a warm-up
+                raw_s += middle - start
+                render_s += end - middle
+    return render_s / len(poses), raw_s / len(poses)
 
 
 def _empty_floor_grid():
@@ -98,8 +106,7 @@ def run(quick: bool = False) -> dict:
     poses = _poses(grid, 20 if quick else 200, rng)
     small = PanoramaRenderer(scene, 64, 64, threads=THREADS)
     try:
-        render_s = _time_render(small, poses)
-        raw_s = _time_raw_embree(small, poses)
+        render_s, raw_s = _time_render_and_raw(small, poses)
     finally:
         small.close()
     paper = PanoramaRenderer(scene, PAPER_RGB, PAPER_DEPTH, threads=THREADS)

@@ -148,28 +148,27 @@ class PanoramaRenderer:
         return {"rgb": rgb, "depth": depth}
 
     def _shade_chunk(self, directions, origins, floor_y, f0, f1, rgb_out, depth_out) -> None:
+        """Cast one chunk of rays (frames f0..f1-1) and write its pixels into the outputs."""
         hit = self.embree.run(origins, directions, output=1)
         prim = hit["primID"]
-        missed = prim < 0
         ceiling = None
         if self.scene.ceiling_height is not None:
-            up = directions[:, 1]
-            ceiling = missed & (up > 1e-6)
+            ceiling = np.flatnonzero((prim < 0) & (directions[:, 1] > 1e-6))
         if depth_out is not None:
-            z = np.where(missed, np.float32(np.inf), hit["tfar"])
-            if ceiling is not None and ceiling.any():
-                rise = floor_y + self.scene.ceiling_height - float(origins[0, 1])
-                z[ceiling] = np.maximum(rise, 0.0) / directions[ceiling, 1]
-            np.minimum(z, self.depth_max, out=z)
-            z *= 1.0 / self.depth_max
-            depth_out[f0:f1] = z.reshape(f1 - f0, *depth_out.shape[1:])
+            z = depth_out[f0:f1].reshape(-1)  # a view: write in place
+            # Embree leaves tfar at 1e37 for misses, so the clip maps them to 1.0
+            np.multiply(hit["tfar"], np.float32(1.0 / self.depth_max), out=z)
+            if ceiling is not None and ceiling.size:
+                rise = max(floor_y + self.scene.ceiling_height - float(origins[0, 1]), 0.0)
+                z[ceiling] = rise / self.depth_max / directions[ceiling, 1]
+            np.minimum(z, np.float32(1.0), out=z)
         if rgb_out is not None:
-            colors = np.take(self._colors, prim, axis=0)
+            colors = rgb_out[f0:f1].reshape(-1, 3)  # a view: write in place
+            np.take(self._colors, prim, axis=0, out=colors)
             if self._texture is not None:
                 self._texture.apply(colors, prim, hit["u"], hit["v"], self._face_shade)
-            if ceiling is not None:
+            if ceiling is not None and ceiling.size:
                 colors[ceiling] = self._ceiling_rgb
-            rgb_out[f0:f1] = colors.reshape(f1 - f0, *rgb_out.shape[1:])
 
 
 class _Layout:
