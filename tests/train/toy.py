@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from waypoint_vln.env.vector import stack_observations
 from waypoint_vln.train.ppo import PolicyEvaluation
 from waypoint_vln.train.rollout import MiniBatch
 
@@ -30,30 +31,31 @@ class ToyCorridor:
         self.t[i] = 0
         return self._obs(i)
 
-    def reset(self) -> list[dict]:
-        return [self._reset(i) for i in range(self.num_envs)]
+    def reset(self):
+        obs = [self._reset(i) for i in range(self.num_envs)]
+        return stack_observations(obs), [{"distance_to_goal": d} for d in self.dist]
 
     def step(self, actions: list[int]):
         obs, rewards, term, trunc, infos = [], [], [], [], []
         for i, a in enumerate(actions):
             self.t[i] += 1
-            info: dict = {}
+            success = False
             if a == 0:
-                success = self.dist[i] <= 1.0
+                success = bool(self.dist[i] <= 1.0)
                 r, te, tr = 2.5 * success - 0.05, True, False
-                info["episode"] = {"success": float(success)}
             else:
                 before = self.dist[i]
                 self.dist[i] = abs(self.dist[i] - (1.0 if a == 1 else -1.0))
                 r, te, tr = before - self.dist[i] - 0.05, False, bool(self.t[i] >= self.max_steps)
-                if tr:
-                    info["episode"] = {"success": 0.0}
+            info = {"success": success, "distance_to_goal": float(self.dist[i])}
             o = self._obs(i)
             if te or tr:
-                info["final_observation"] = o
+                final_info = info
+                info = {"final_observation": o, "final_info": final_info}
                 o = self._reset(i)
+                info["distance_to_goal"] = float(self.dist[i])
             obs.append(o), rewards.append(r), term.append(te), trunc.append(tr), infos.append(info)
-        return obs, rewards, term, trunc, infos
+        return stack_observations(obs), np.array(rewards, dtype=np.float32), np.array(term), np.array(trunc), infos
 
     def get_state(self) -> dict:
         return {"rngs": [g.bit_generator.state for g in self.rngs], "dist": self.dist.copy(), "t": self.t.copy()}
@@ -78,8 +80,8 @@ class ToyActorCritic(torch.nn.Module):
     def initial_state(self, n: int) -> torch.Tensor:
         return torch.zeros(n, self.hidden)
 
-    def batch(self, observations: list[dict]) -> dict:
-        return {"x": torch.as_tensor(np.stack([o["x"] for o in observations]))}
+    def batch(self, observations: dict) -> dict:
+        return {"x": torch.as_tensor(observations["x"])}
 
     def _step(self, x, h, m):
         h = self.gru(torch.relu(self.inp(x)), h * m[:, None])

@@ -6,9 +6,12 @@ Load with `waypoint_vln.config.load_config(ExperimentConfig, "configs/wpn-dc.yam
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from waypoint_vln.config import ConfigError
+from waypoint_vln.env.base import EnvConfig
+from waypoint_vln.models.wpn import ModelConfig
+from waypoint_vln.sim.simulator import SimConfig
 
 
 @dataclass(frozen=True)
@@ -139,3 +142,46 @@ class ILConfig:
             raise ConfigError("il.batch_episodes, il.iterations and il.epochs_per_iteration must be >= 1")
         if not 0.0 <= self.beta <= 1.0:
             raise ConfigError(f"il.beta={self.beta}: expected a probability in [0, 1]")
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One training run: `configs/<name>.yaml` holds one of these (flat, two levels deep)."""
+
+    name: str = "experiment"
+    """Run name (TensorBoard and report labels)."""
+    data_dir: str = "data/tiny"
+    """Benchmark directory with `{split}/{split}.json.gz` and `scenes/` (VLN-CE layout)."""
+    out_dir: str = "runs/experiment"
+    """Checkpoints (`latest.pt`, `best.pt`), TensorBoard events, `config.yaml`, IL data."""
+    seed: int = 0
+    """Root of the seed tree (`waypoint_vln.seeding`): envs, sampling, shuffling, init."""
+    sim: SimConfig = field(default_factory=SimConfig)
+    env: EnvConfig = field(default_factory=lambda: EnvConfig(rgb_size=48, depth_size=48))
+    """Training env (sliding off, as VLN-CE trains); frame sizes must equal the model's."""
+    model: ModelConfig = field(default_factory=ModelConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    il: ILConfig = field(default_factory=ILConfig)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+
+    def validate(self) -> None:
+        if self.seed < 0:
+            raise ConfigError(f"seed={self.seed}: must be >= 0")
+        for part in (self.train, self.il, self.ppo):
+            part.validate()
+        try:
+            self.env.validate()
+            self.model.validate()
+        except ValueError as e:
+            raise ConfigError(str(e)) from e
+        for key in ("rgb_size", "depth_size"):
+            if getattr(self.env, key) != getattr(self.model, key):
+                raise ConfigError(
+                    f"env.{key}={getattr(self.env, key)} but model.{key}={getattr(self.model, key)}: the env must "
+                    f"render the frames at the size the model expects; set both to the same value"
+                )
+        if self.train.algorithm == "ppo" and self.ppo.num_mini_batches > self.train.num_envs:
+            raise ConfigError(
+                f"ppo.num_mini_batches={self.ppo.num_mini_batches} > train.num_envs={self.train.num_envs}: "
+                f"recurrent mini-batches split the envs; lower one or raise the other"
+            )

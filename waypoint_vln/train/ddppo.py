@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from typing import Any, Protocol
 
+import numpy as np
 import torch
 
+from waypoint_vln.env.vector import stack_observations
 from waypoint_vln.train.config import PPOConfig
 from waypoint_vln.train.distributed import (
     DistributedContext,
@@ -25,26 +27,29 @@ from waypoint_vln.train.rollout import MiniBatch, RolloutStorage, TensorDict
 
 
 class EnvBatch(Protocol):
-    """A batch of auto-resetting envs. After an episode ends, `step` returns the next episode's first
-    observation and puts the last one in `info["final_observation"]`; `info["episode"]` (a dict of
-    episode metrics such as success / spl) appears on the step that ends an episode."""
+    """A batch of auto-resetting envs with `env.vector.VectorEnv`'s API: observations are dicts of
+    arrays stacked over envs; after an episode ends, `step` returns the next episode's first
+    observation and puts the last observation / info in `infos[i]["final_observation"]` /
+    `["final_info"]`. Infos may carry `success`, `distance_to_goal`, `trajectory` and the reward
+    terms `reward_success`, `reward_progress`, `reward_slack` (WaypointNavEnv does)."""
 
     num_envs: int
 
-    def reset(self) -> list[dict]: ...
+    def reset(self) -> tuple[dict, list[dict]]: ...
 
-    def step(self, actions: list) -> tuple[list[dict], list[float], list[bool], list[bool], list[dict]]: ...
+    def step(self, actions: list) -> tuple[dict, Any, Any, Any, list[dict]]: ...
 
 
 class ActorCritic(Protocol):
-    """What the trainer needs of a policy (recurrent, batched over envs)."""
+    """What the trainer needs of a policy (recurrent, batched over envs; see `actor_critic.py`)."""
 
     def parameters(self): ...
 
-    def initial_state(self, num_envs: int) -> torch.Tensor: ...
+    def initial_state(self, num_envs: int) -> torch.Tensor:
+        """Zero recurrent state [num_envs, ...]."""
 
-    def batch(self, observations: list[dict]) -> TensorDict:
-        """Stack env observations into the tensors the rollout stores (images or features)."""
+    def batch(self, observations: dict) -> TensorDict:
+        """Env observations (stacked arrays) -> the tensors the rollout stores (images or features)."""
 
     def act(
         self, obs: TensorDict, rnn: torch.Tensor, masks: torch.Tensor, deterministic: bool = False
@@ -56,29 +61,62 @@ class ActorCritic(Protocol):
     def evaluate(self, mb: MiniBatch) -> PolicyEvaluation: ...
 
 
+REWARD_TERMS = ("reward_success", "reward_progress", "reward_slack")
+
+
 class EpisodeTracker:
-    """Running returns and the metrics of finished training episodes (for logging)."""
+    """Per-env sums of the reward and its terms, and the metrics of finished training episodes.
+
+    Finished-episode metrics: `return` (sum of rewards), the summed reward terms, `success` (0/1),
+    `spl` (success * d0 / max(d0, path length); d0 from the reset info's `distance_to_goal`) and
+    `steps` (waypoint steps), each when the env reports what it needs.
+    """
 
     def __init__(self, num_envs: int):
-        self.returns = [0.0] * num_envs
+        self.sums = [dict.fromkeys(("return", "steps", *REWARD_TERMS), 0.0) for _ in range(num_envs)]
+        self.start_distance = [float("nan")] * num_envs
         self.finished: list[dict[str, float]] = []
 
-    def record(self, rewards: list[float], dones: list[bool], infos: list[dict]) -> None:
-        for i, (r, d, info) in enumerate(zip(rewards, dones, infos, strict=True)):
-            self.returns[i] += float(r)
-            if d:
-                metrics = {k: float(v) for k, v in (info.get("episode") or {}).items() if isinstance(v, int | float)}
-                self.finished.append({"return": self.returns[i], **metrics})
-                self.returns[i] = 0.0
+    def start(self, infos: list[dict]) -> None:
+        for i, info in enumerate(infos):
+            self.start_distance[i] = float(info.get("distance_to_goal", float("nan")))
 
-    def pop_means(self) -> tuple[dict[str, float], int]:
-        """(summed metrics, count) of episodes finished since the last call."""
+    def record(self, rewards, dones, infos: list[dict]) -> None:
+        for i, (r, done, info) in enumerate(zip(rewards, dones, infos, strict=True)):
+            last = info.get("final_info", info) if done else info
+            acc = self.sums[i]
+            acc["return"] += float(r)
+            acc["steps"] += 1.0
+            for term in REWARD_TERMS:
+                acc[term] += float(last.get(term, 0.0))
+            if not done:
+                continue
+            episode = dict(acc)
+            if "success" in last:
+                episode["success"] = float(last["success"])
+                d0, traj = self.start_distance[i], last.get("trajectory")
+                if traj is not None and d0 == d0:
+                    tl = float(traj.path_length)
+                    episode["spl"] = episode["success"] * (d0 / max(d0, tl) if max(d0, tl) > 0 else 1.0)
+            self.finished.append(episode)
+            self.sums[i] = dict.fromkeys(acc, 0.0)
+            self.start_distance[i] = float(info.get("distance_to_goal", float("nan")))
+
+    def pop_sums(self) -> tuple[dict[str, float], int]:
+        """(summed metrics, count) of the episodes finished since the last call."""
         done, self.finished = self.finished, []
         sums: dict[str, float] = {}
         for ep in done:
             for k, v in ep.items():
                 sums[k] = sums.get(k, 0.0) + v
         return sums, len(done)
+
+    def state_dict(self) -> dict:
+        return {"sums": [dict(s) for s in self.sums], "start_distance": list(self.start_distance)}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.sums = [dict(s) for s in state["sums"]]
+        self.start_distance = list(state["start_distance"])
 
 
 class PPOTrainer:
@@ -106,7 +144,9 @@ class PPOTrainer:
 
     def start(self) -> None:
         """Reset all envs (the first rollout starts from fresh episodes)."""
-        obs = self.ac.batch(self.envs.reset())
+        obs, infos = self.envs.reset()
+        self.tracker.start(infos)
+        obs = self.ac.batch(obs)
         n = self.envs.num_envs
         self.storage.set_first(obs, self.ac.initial_state(n), torch.zeros(n))
         self._started = True
@@ -122,10 +162,12 @@ class PPOTrainer:
             obs, rnn, masks = self.storage.current()
             actions, log_probs, values, new_rnn, env_actions = self.ac.act(obs, rnn, masks)
             next_obs, rewards, terminated, truncated, infos = self.envs.step(env_actions)
+            terminated = [bool(t) for t in terminated]
+            truncated = [bool(t) and not terminated[i] for i, t in enumerate(truncated)]
             trunc_values = torch.zeros(self.envs.num_envs)
-            cut = [i for i, t in enumerate(truncated) if t and not terminated[i]]
+            cut = [i for i, t in enumerate(truncated) if t]
             if cut:
-                final = self.ac.batch([infos[i]["final_observation"] for i in cut])
+                final = self.ac.batch(stack_observations([infos[i]["final_observation"] for i in cut]))
                 trunc_values[cut] = self.ac.value(final, new_rnn[cut], torch.ones(len(cut)))
             dones = [a or b for a, b in zip(terminated, truncated, strict=True)]
             self.tracker.record(rewards, dones, infos)
@@ -133,9 +175,9 @@ class PPOTrainer:
                 actions,
                 log_probs,
                 values,
-                torch.tensor(rewards, dtype=torch.float32),
+                torch.as_tensor(np.asarray(rewards, dtype=np.float32)),
                 torch.tensor(terminated, dtype=torch.float32),
-                torch.tensor([t and not d for t, d in zip(truncated, terminated, strict=True)], dtype=torch.float32),
+                torch.tensor(truncated, dtype=torch.float32),
                 trunc_values,
                 self.ac.batch(next_obs),
                 new_rnn,
@@ -166,7 +208,7 @@ class PPOTrainer:
         """One collect + update; stats include env steps of all ranks and training-episode means."""
         steps = self.collect()
         local_steps = steps * self.envs.num_envs
-        sums, count = self.tracker.pop_means()
+        sums, count = self.tracker.pop_sums()
         stats = self.update()
         keys = sorted(sums)
         totals = sum_over_ranks([float(local_steps), float(count)] + [sums[k] for k in keys], self.ctx)
@@ -187,7 +229,7 @@ class PPOTrainer:
             "env_steps": self.env_steps,
             "generator": self.generator.get_state(),
             "storage": self.storage.state_dict() if self._started else None,
-            "returns": list(self.tracker.returns),
+            "tracker": self.tracker.state_dict(),
         }
 
     def load_state_dict(self, state: dict[str, Any], env_state_restored: bool) -> None:
@@ -197,5 +239,5 @@ class PPOTrainer:
         self.generator.set_state(state["generator"])
         if env_state_restored and state["storage"] is not None:
             self.storage.load_state_dict(state["storage"])
-            self.tracker.returns = list(state["returns"])
+            self.tracker.load_state_dict(state["tracker"])
             self._started = True

@@ -1,0 +1,187 @@
+"""Imitation learning: labels in the model's action space, the loss, shards, the expert's success,
+bit-exact resume (with a SIGTERM-style stop) and overfitting a handful of episodes."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from waypoint_vln.env.actions import WaypointAction
+from waypoint_vln.models.distributions import (
+    BinnedCategorical,
+    FixedValue,
+    WaypointDistribution,
+)
+from waypoint_vln.models.variants import variant
+from waypoint_vln.train.driver import EpisodeResult
+from waypoint_vln.train.il import (
+    ILTrainer,
+    collect_round,
+    il_loss,
+    label_batch,
+    load_sequences,
+    make_envs,
+    to_model_space,
+    write_shard,
+)
+
+from .conftest import small_config
+
+DEG = math.pi / 180
+
+
+def test_labels_follow_each_variants_action_space():
+    a = WaypointAction.from_polar(3.3, 40 * DEG)  # frame 1 (30 deg) + 10 deg
+    dc = to_model_space(a, variant("wpn-dc"))
+    assert dc.frame == 1 and dc.r == pytest.approx(2.75) and dc.offset == pytest.approx(10 * DEG)
+    dd = to_model_space(WaypointAction.from_polar(1.1, 37 * DEG), variant("wpn-dd"))
+    assert dd.r == pytest.approx(1.25) and dd.offset == pytest.approx(5 * DEG)
+    d_ = to_model_space(a, variant("wpn-d-"))
+    assert d_.offset == 0.0 and d_.theta == pytest.approx(30 * DEG)
+    hpn = to_model_space(a, variant("hpn--"))
+    assert hpn.r == pytest.approx(0.25) and hpn.offset == 0.0
+    cc = to_model_space(WaypointAction.from_polar(9.0, 0.0), variant("wpn-cc"))
+    assert cc.r == pytest.approx(4.0)
+    assert to_model_space(WaypointAction.stop_action(), variant("wpn-cc")).stop
+
+
+def test_il_loss_is_cross_entropy_plus_component_nll():
+    logits = torch.tensor([[0.0] * 12 + [1.0], [2.0] + [0.0] * 12, [0.0] * 13])
+    bins = torch.tensor([0.25, 0.75])
+    dist_logits = torch.zeros(3, 12, 2)
+    dist_logits[1, 0] = torch.tensor([0.0, math.log(3.0)])  # P(0.75 m | frame 0) = 0.75
+    dist = WaypointDistribution(logits, FixedValue(0.0, (3, 12), torch.device("cpu"), torch.float32),
+                                BinnedCategorical(dist_logits, bins))
+    labels = label_batch([WaypointAction.stop_action(), WaypointAction.from_frame(0, 0.0, 0.8),
+                          WaypointAction.from_frame(3, 0.0, 0.25)])
+    valid = torch.tensor([True, True, False])  # the third step is padding
+    loss, stats = il_loss(dist, labels, valid, stop_weight=2.0)
+    lse = torch.logsumexp(logits, -1)
+    ce_stop, ce_frame0 = (lse[0] - 1.0).item(), (lse[1] - 2.0).item()
+    assert stats["loss/pano_ce"] == pytest.approx((2.0 * ce_stop + ce_frame0) / 3.0, rel=1e-5)
+    assert stats["loss/distance_nll"] == pytest.approx(-math.log(0.75), rel=1e-5)
+    assert stats["loss/offset_nll"] == 0.0
+    assert loss.item() == pytest.approx(stats["loss/pano_ce"] + stats["loss/distance_nll"], rel=1e-6)
+    assert stats["il/pano_accuracy"] == pytest.approx(1.0)
+
+
+def _fake_result(steps: int, eid: str) -> EpisodeResult:
+    rng = np.random.default_rng(steps)
+    payload = []
+    for t in range(steps):
+        obs = {"rgb": rng.integers(0, 255, (12, 4, 4, 3), dtype=np.uint8),
+               "depth": rng.random((12, 4, 4, 1), dtype=np.float32),
+               "prev_action": np.full(4, t, np.float32), "prev_frame": np.array(t - 1)}
+        label = WaypointAction.stop_action() if t == steps - 1 else WaypointAction.from_frame(t % 12, 0.1, 1.0)
+        payload.append((obs, label))
+    return EpisodeResult(eid, 1.0, 1.0, 0.5, 3.0, steps, False, payload)
+
+
+def test_shards_round_trip_and_pad_into_time_major_batches(tmp_path):
+    from waypoint_vln.train.il import _compact
+
+    paths = []
+    for steps, eid in ((3, "a"), (1, "b")):
+        r = _fake_result(steps, eid)
+        r.payload = [(_compact(o), lab) for o, lab in r.payload]
+        paths.append(write_shard(tmp_path / f"{eid}.pt", r, np.arange(200), beta=1.0))
+    obs, masks, valid, labels = load_sequences(paths)
+    assert masks.shape == (3, 2) and masks[0].eq(0).all() and masks[1:].eq(1).all()
+    assert valid.tolist() == [[True, True], [True, False], [True, False]]
+    assert obs["rgb"].dtype == torch.uint8 and obs["rgb"].shape == (3, 2, 12, 4, 4, 3)
+    assert obs["prev_frame"][:, 1].tolist() == [-1, -1, -1]
+    assert torch.equal(obs["instruction"][2, 0], torch.arange(200))
+    assert labels.stop.view(3, 2)[:, 0].tolist() == [False, False, True]
+    assert labels.frame.view(3, 2)[:, 0].tolist() == [0, 1, -1]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["wpn-cc", "wpn-dc", "wpn-dd", "wpn-d-", "hpn-c", "hpn--"])
+def test_expert_labels_executed_reach_every_goal(tiny_data, tmp_path, name):
+    """The labels, executed (teacher forcing, beta = 1), give SR 1.0 on train and val_unseen."""
+    distance, offset = {"wpn-cc": ("continuous", "continuous"), "wpn-dc": ("discrete", "continuous"),
+                        "wpn-dd": ("discrete", "discrete"), "wpn-d-": ("discrete", "none"),
+                        "hpn-c": ("none", "continuous"), "hpn--": ("none", "none")}[name]
+    for split in ("train", "val_unseen"):
+        cfg = small_config(tiny_data, tmp_path, f"model.distance={distance}", f"model.offset={offset}",
+                           "il.mode=teacher_forcing", f"train.split={split}")
+        envs = make_envs(cfg, split, 2)
+        results = []
+        policy = ILTrainer(cfg, progress=False).policy
+        collect_round(cfg, envs, policy, 0, tmp_path / name / split, torch.device("cpu"), results.append)
+        assert len(results) == len(envs[0].episodes)
+        assert [r.episode_id for r in results if r.success < 1.0] == []
+
+
+def test_expert_labels_reach_goal_wpn_dc_val_unseen(tiny_data, tmp_path):
+    cfg = small_config(tiny_data, tmp_path, "il.mode=teacher_forcing")
+    envs = make_envs(cfg, "val_unseen", 2)
+    results = []
+    policy = ILTrainer(cfg, progress=False).policy
+    paths = collect_round(cfg, envs, policy, 0, tmp_path / "data", torch.device("cpu"), results.append)
+    assert len(paths) == len(results) == 9
+    assert all(r.success == 1.0 for r in results)
+
+
+def _params(trainer: ILTrainer) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in trainer.policy.parameters()]
+
+
+@pytest.mark.slow
+def test_il_resume_after_stop_is_bit_exact(tiny_data, tmp_path):
+    """k batches, stop (as on SIGTERM: checkpoint and return), resume, the rest == one go."""
+    over = ("il.mode=dagger", "il.iterations=2", "il.episodes_per_iteration=3", "il.epochs_per_iteration=2",
+            "il.batch_episodes=2", "il.beta=0.5")
+    full = ILTrainer(small_config(tiny_data, tmp_path / "full", *over), progress=False)
+    full.run()
+
+    def stop_after_3(trainer: ILTrainer) -> None:
+        if trainer.counters["gradient_steps"] == 3:
+            trainer.stop.request()
+
+    part = ILTrainer(small_config(tiny_data, tmp_path / "part", *over), progress=False, on_batch=stop_after_3)
+    assert part.run() == tmp_path / "part" / "latest.pt"
+    assert part.counters["gradient_steps"] == 3
+    resumed = ILTrainer(small_config(tiny_data, tmp_path / "part", *over), progress=False)
+    resumed.run(resume=True)
+    assert resumed.counters == full.counters
+    for p, q in zip(_params(full), _params(resumed), strict=True):
+        assert torch.equal(p, q)
+
+
+def test_resume_into_a_different_config_names_the_keys(tiny_data, tmp_path):
+    from waypoint_vln.config import ConfigError
+
+    cfg = small_config(tiny_data, tmp_path, "il.episodes_per_iteration=1", "il.epochs_per_iteration=1",
+                       "il.mode=teacher_forcing")
+    ILTrainer(cfg, progress=False).run()
+    changed = small_config(tiny_data, tmp_path, "il.episodes_per_iteration=1", "il.epochs_per_iteration=1",
+                           "il.mode=teacher_forcing", "il.lr=0.5")
+    with pytest.raises(ConfigError, match=r"il\.lr: 0\.001 -> 0\.5"):
+        ILTrainer(changed, progress=False).run(resume=True)
+    with pytest.raises(FileExistsError, match="--resume"):
+        ILTrainer(cfg, progress=False).run()
+
+
+@pytest.mark.slow
+def test_il_overfits_a_handful_of_training_episodes(tiny_data, tmp_path):
+    """Teacher forcing on 3 training episodes until the policy's mode succeeds on all of them."""
+    from waypoint_vln.train.driver import evaluate_policy
+
+    cfg = small_config(tiny_data, tmp_path, "il.mode=teacher_forcing", "il.batch_episodes=3", "il.lr=3e-3",
+                       "model.hidden_size=64")
+    trainer = ILTrainer(cfg, progress=False)
+    envs = make_envs(cfg, "train", 3)
+    ids = [e.episode_id for e in envs[0].episodes][:3]
+    for env in envs:
+        env.episodes = [e for e in env.episodes if e.episode_id in ids]
+    paths = collect_round(cfg, envs, trainer.policy, 0, tmp_path / "data", torch.device("cpu"))
+    metrics = {}
+    for step in range(400):
+        trainer.gradient_step(paths)
+        if step % 25 == 24:
+            metrics = evaluate_policy(trainer.policy, envs, ids)
+            if metrics["success"] == 1.0:
+                break
+    assert metrics["success"] == 1.0, metrics

@@ -1,0 +1,62 @@
+"""Build what a training run needs from its `ExperimentConfig`: the policy, the envs, the expert."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import torch
+
+from waypoint_vln import seeding
+from waypoint_vln.agents.expert import ExpertConfig, WaypointExpert
+from waypoint_vln.data.episodes import Split, load_split
+from waypoint_vln.data.vocab import glove_matrix
+from waypoint_vln.env.waypoint_env import WaypointNavEnv
+from waypoint_vln.models.wpn import ModelConfig, WaypointPolicy
+from waypoint_vln.train.config import ExperimentConfig
+
+
+def build_policy(model: ModelConfig, split: Split | None = None, vocab_size: int | None = None) -> WaypointPolicy:
+    """A fresh policy; GloVe rows from `split.vocab`, or zeros of `vocab_size` rows when the weights
+    come from a checkpoint anyway (the embedding matrix is part of the state dict)."""
+    if split is not None:
+        embeddings = torch.as_tensor(glove_matrix(split.vocab))
+    elif vocab_size is not None:
+        embeddings = torch.zeros(vocab_size, 50)
+    else:
+        raise ValueError("build_policy: give the split (for its vocabulary) or vocab_size")
+    return WaypointPolicy(model, embeddings)
+
+
+def embedding_rows(policy: WaypointPolicy) -> int:
+    """Vocabulary size of a policy (stored in checkpoints so the policy can be rebuilt)."""
+    return int(policy.instruction_encoder.embedding.weight.shape[0])
+
+
+def expert_for(model: ModelConfig) -> WaypointExpert:
+    """The waypoint expert whose labels lie in the model's distance range (HPN: the fixed step)."""
+    if model.distance == "discrete":
+        low, high = model.min_bin_distance, model.max_bin_distance
+    else:
+        low, high = model.min_distance, model.max_distance
+    step = model.fixed_distance if model.distance == "none" else None
+    return WaypointExpert(ExpertConfig(min_r=low, max_r=max(high, low), step=step))
+
+
+def make_env(cfg: ExperimentConfig, split_name: str, rank: int, index: int, num_envs: int,
+             split: Split | None = None) -> WaypointNavEnv:
+    """Env `index` of rank `rank`, with its own RNG from the seed tree (episode order)."""
+    split = split or load_split(cfg.data_dir, split_name, check=False)
+    return WaypointNavEnv(cfg.env, split.episodes, split.scenes_dir, cfg.sim,
+                          rng=seeding.env_rng(cfg.seed, rank, index, num_envs))
+
+
+def env_factories(cfg: ExperimentConfig, split_name: str, rank: int, num_envs: int) -> list:
+    """Picklable zero-argument env builders for `VectorEnv` workers."""
+    return [functools.partial(make_env, cfg, split_name, rank, i, num_envs) for i in range(num_envs)]
+
+
+def resolve_out_dir(cfg: ExperimentConfig) -> Path:
+    out = Path(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return out

@@ -1,0 +1,463 @@
+"""Imitation learning from the waypoint expert: teacher forcing and DAgger, data on disk.
+
+Labels: at every visited state the expert's next waypoint (`agents.expert.WaypointExpert`, its
+distance range set to the model's), expressed in the model's action space (`to_model_space`):
+discrete heads take the nearest bin, `none` offsets become 0, HPN distances the fixed 0.25 m step.
+
+Collection round k executes the expert's label with probability beta_k = il.beta * il.beta_decay**k
+and the policy's sampled action otherwise (teacher forcing: beta = 1, one round). Every episode is
+written as one shard `<data>/iter<k>/<episode_id>.pt` (compact observations: RGB uint8, depth
+float16, the instruction once; the labels); DAgger trains on the union of all rounds so far.
+
+Loss per step (valid steps of whole sequences run through the recurrent model, the observed
+previous actions being the executed ones): cross-entropy of the Pano label (12 frames + STOP,
+STOP weighted by il.stop_weight) + for non-STOP labels the negative log-likelihood of the label's
+offset and distance under the chosen frame's heads (cross-entropy for discrete heads, truncated
+Gaussian NLL for continuous ones, nothing for fixed heads).
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from waypoint_vln import seeding
+from waypoint_vln.config import ConfigError, to_dict, to_yaml
+from waypoint_vln.data.episodes import load_split
+from waypoint_vln.env.actions import WaypointAction
+from waypoint_vln.env.base import ANGLE_FEATURES
+from waypoint_vln.fileio import DataFileError, atomic_write_bytes, atomic_write_text
+from waypoint_vln.models.distributions import WaypointActionBatch, WaypointDistribution
+from waypoint_vln.models.wpn import ModelConfig
+from waypoint_vln.train.builders import (
+    build_policy,
+    embedding_rows,
+    expert_for,
+    make_env,
+    resolve_out_dir,
+)
+from waypoint_vln.train.checkpoint import (
+    capture_rng,
+    check_resume_config,
+    load_checkpoint,
+    restore_rng,
+    save_checkpoint,
+)
+from waypoint_vln.train.config import ExperimentConfig
+from waypoint_vln.train.distributed import resolve_device
+from waypoint_vln.train.driver import EpisodeResult, drive, evaluate_policy
+from waypoint_vln.train.progress import TrainingProgress
+from waypoint_vln.train.scalars import ScalarLogger
+from waypoint_vln.train.signals import StopRequest
+
+SHARD_FORMAT = "waypoint-vln-il-episode-1"
+
+
+def to_model_space(action: WaypointAction, model: ModelConfig) -> WaypointAction:
+    """The expert's waypoint as the model can express it (see the module docstring)."""
+    if action.stop:
+        return action
+    distance_bins = {"discrete": model.distance_values, "none": [model.fixed_distance]}.get(model.distance)
+    offset_bins = {"discrete": model.offset_values, "none": [0.0]}.get(model.offset)
+    snapped = action.snapped(distance_bins, offset_bins)
+    frame, offset = snapped.decomposed()
+    r = snapped.r
+    if model.distance == "continuous":
+        r = min(max(r, model.min_distance), model.max_distance)
+    if model.offset == "continuous":
+        limit = math.radians(model.max_offset_deg)
+        offset = min(max(offset, -limit), limit)
+    return WaypointAction.from_frame(frame, offset, r)
+
+
+def label_batch(labels: list[WaypointAction]) -> WaypointActionBatch:
+    """Labels as tensors (frame -1, offset and distance 0 where STOP)."""
+    stop = torch.tensor([a.stop for a in labels])
+    frames, offsets, distances = [], [], []
+    for a in labels:
+        frame, offset = a.decomposed() if not a.stop else (-1, 0.0)
+        frames.append(frame), offsets.append(offset), distances.append(0.0 if a.stop else a.r)
+    return WaypointActionBatch(stop, torch.tensor(frames), torch.tensor(offsets), torch.tensor(distances))
+
+
+# ---------------------------------------------------------------- shards on disk
+
+
+def _compact(obs: dict) -> dict:
+    return {"rgb": np.asarray(obs["rgb"], dtype=np.uint8), "depth": np.asarray(obs["depth"], dtype=np.float16),
+            "prev_action": np.asarray(obs["prev_action"], dtype=np.float32),
+            "prev_frame": np.asarray(obs["prev_frame"], dtype=np.int64)}
+
+
+def write_shard(path: Path, result: EpisodeResult, instruction: np.ndarray, beta: float) -> Path:
+    """One collected episode: stacked compact observations and labels (payload = (obs, label))."""
+    steps = [p[0] for p in result.payload]
+    labels = label_batch([p[1] for p in result.payload])
+    shard = {
+        "format": SHARD_FORMAT,
+        "episode_id": result.episode_id,
+        "instruction": torch.as_tensor(instruction),
+        **{k: torch.as_tensor(np.stack([s[k] for s in steps])) for k in steps[0]},
+        "labels": {k: getattr(labels, k) for k in ("stop", "frame", "offset", "distance")},
+        "success": result.success,
+        "beta": beta,
+    }
+    buffer = io.BytesIO()
+    torch.save(shard, buffer)
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+def read_shard(path: Path) -> dict:
+    try:
+        shard = torch.load(path, weights_only=True)
+    except Exception as e:
+        raise DataFileError(f"{path}: unreadable IL episode shard ({e}); delete the il data dir to recollect") from e
+    if not isinstance(shard, dict) or shard.get("format") != SHARD_FORMAT:
+        raise DataFileError(f"{path}: not an IL episode shard (expected format {SHARD_FORMAT!r})")
+    return shard
+
+
+def load_sequences(paths: list[Path]) -> tuple[dict[str, torch.Tensor], torch.Tensor, torch.Tensor, WaypointActionBatch]:
+    """Pad episodes to the longest: obs [T, B, ...], masks [T, B] (0 at t = 0), valid [T, B], and
+    the labels flattened time-major [T * B] (padding: STOP, excluded through `valid`)."""
+    shards = [read_shard(p) for p in paths]
+    T, B = max(len(s["prev_frame"]) for s in shards), len(shards)
+    obs = {
+        "rgb": torch.zeros((T, B, *shards[0]["rgb"].shape[1:]), dtype=torch.uint8),
+        "depth": torch.zeros((T, B, *shards[0]["depth"].shape[1:]), dtype=torch.float32),
+        "prev_action": torch.zeros(T, B, 4),
+        "prev_frame": torch.full((T, B), -1, dtype=torch.int64),
+        "instruction": torch.stack([s["instruction"] for s in shards]).unsqueeze(0).expand(T, -1, -1).contiguous(),
+        "angle_features": torch.as_tensor(ANGLE_FEATURES).expand(T, B, *ANGLE_FEATURES.shape).contiguous(),
+    }
+    valid = torch.zeros(T, B, dtype=torch.bool)
+    labels = {"stop": torch.ones(T, B, dtype=torch.bool), "frame": torch.full((T, B), -1, dtype=torch.int64),
+              "offset": torch.zeros(T, B), "distance": torch.zeros(T, B)}
+    for b, s in enumerate(shards):
+        n = len(s["prev_frame"])
+        for k in ("rgb", "prev_action", "prev_frame"):
+            obs[k][:n, b] = s[k]
+        obs["depth"][:n, b] = s["depth"].float()
+        valid[:n, b] = True
+        for k in labels:
+            labels[k][:n, b] = s["labels"][k].to(labels[k].dtype)
+    masks = torch.ones(T, B)
+    masks[0] = 0.0
+    flat = WaypointActionBatch(**{k: v.reshape(-1) for k, v in labels.items()})
+    return obs, masks, valid, flat
+
+
+# ---------------------------------------------------------------- loss
+
+
+def il_loss(dist: WaypointDistribution, labels: WaypointActionBatch, valid: torch.Tensor,
+            stop_weight: float = 1.0) -> tuple[torch.Tensor, dict[str, float]]:
+    """Loss over the valid steps (flattened [T * B]) and its pieces (see the module docstring)."""
+    valid = valid.reshape(-1).float()
+    parts = dist.log_prob_components(labels)
+    weights = valid * torch.where(labels.stop, torch.full_like(valid, stop_weight), torch.ones_like(valid))
+    pano = -(parts["pano"] * weights).sum() / weights.sum().clamp(min=1e-8)
+    moving = valid * (~labels.stop).float()
+    denom = moving.sum().clamp(min=1.0)
+    offset = -(parts["offset"] * moving).sum() / denom
+    distance = -(parts["distance"] * moving).sum() / denom
+    loss = pano + offset + distance
+    with torch.no_grad():
+        predicted = dist.pano_logits.argmax(-1)
+        accuracy = ((predicted == labels.pano_index).float() * valid).sum() / valid.sum().clamp(min=1.0)
+    stats = {"loss/total": loss.item(), "loss/pano_ce": pano.item(), "loss/offset_nll": offset.item(),
+             "loss/distance_nll": distance.item(), "il/pano_accuracy": accuracy.item()}
+    return loss, stats
+
+
+# ---------------------------------------------------------------- collection
+
+
+def episode_ids_for_round(cfg: ExperimentConfig, all_ids: list, round_index: int) -> list:
+    """The episodes collected in DAgger round `round_index` (all, or a seeded sample)."""
+    k = cfg.il.episodes_per_iteration
+    if k <= 0 or k >= len(all_ids):
+        return list(all_ids)
+    rng = seeding.rng(cfg.seed, 7, round_index)
+    return [all_ids[i] for i in sorted(rng.choice(len(all_ids), size=k, replace=False))]
+
+
+def round_beta(cfg: ExperimentConfig, round_index: int) -> float:
+    if cfg.il.mode == "teacher_forcing":
+        return 1.0
+    return cfg.il.beta * cfg.il.beta_decay**round_index
+
+
+def collect_round(cfg: ExperimentConfig, envs: list, policy, round_index: int, data_dir: Path,
+                  device: torch.device, on_episode: Callable[[EpisodeResult], None] | None = None,
+                  should_stop: Callable[[], bool] | None = None) -> list[Path]:
+    """Roll out the expert/policy mixture of round `round_index` and write one shard per episode."""
+    beta = round_beta(cfg, round_index)
+    expert = expert_for(cfg.model)
+    coins = seeding.rng(cfg.seed, 5, round_index)
+    generator = torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, 5, round_index))
+    ids = episode_ids_for_round(cfg, [e.episode_id for e in envs[0].episodes], round_index)
+    out_dir = data_dir / f"iter{round_index:03d}"
+    paths: list[Path] = []
+    instructions: dict[str, np.ndarray] = {}
+
+    def decide(i: int, env, obs: dict, proposal: WaypointAction | None):
+        label = to_model_space(expert.next_waypoint(env.sim, env.goal), cfg.model)
+        instructions[str(env.episode.episode_id)] = obs["instruction"]
+        use_expert = proposal is None or coins.random() < beta
+        return (label if use_expert else proposal), (_compact(obs), label)
+
+    def finished(result: EpisodeResult) -> None:
+        instruction = instructions.pop(result.episode_id)
+        paths.append(write_shard(out_dir / f"{result.episode_id}.pt", result, instruction, beta))
+        if on_episode is not None:
+            on_episode(result)
+
+    use_policy = policy if beta < 1.0 else None
+    if use_policy is not None:
+        use_policy.eval()
+    try:
+        drive(envs, ids, use_policy, decide, generator=generator, max_steps=cfg.il.max_steps,
+              device=device, on_episode=finished)
+    finally:
+        policy.train()
+    return sorted(paths)
+
+
+def make_envs(cfg: ExperimentConfig, split_name: str, count: int, sliding: bool | None = None) -> list:
+    """`count` in-process envs over one split (IL collection needs the privileged `env.sim`)."""
+    import dataclasses
+
+    split = load_split(cfg.data_dir, split_name, check=False)
+    if sliding is not None:
+        cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, allow_sliding=sliding))
+    return [make_env(cfg, split_name, 0, i, count, split=split) for i in range(count)]
+
+
+# ---------------------------------------------------------------- the trainer
+
+
+class ILTrainer:
+    """Teacher forcing / DAgger over the train split with checkpoints, resume and evaluation.
+
+    Position in the run (saved in checkpoints): `round` (collection round), `collected` (its shards
+    exist), `epoch` within the round, `batch` within the epoch. Epoch e of round k shuffles the
+    shards with a generator seeded from (seed, 6, k, e), so a resumed run replays the same batches.
+    """
+
+    def __init__(self, cfg: ExperimentConfig, progress: bool = True, stop: StopRequest | None = None,
+                 on_batch: Callable[[ILTrainer], None] | None = None):
+        self.cfg, self.progress_enabled, self.on_batch = cfg, progress, on_batch
+        self.stop = stop or StopRequest()
+        self.out_dir = resolve_out_dir(cfg)
+        self.data_dir = Path(cfg.il.data_dir) if cfg.il.data_dir else self.out_dir / "il_data"
+        self.device = resolve_device(cfg.train.device)
+        if cfg.train.torch_threads > 0:
+            torch.set_num_threads(cfg.train.torch_threads)
+        torch.manual_seed(seeding.torch_seed(cfg.seed, 0))
+        self.train_split = load_split(cfg.data_dir, cfg.train.split, check=False)
+        self.policy = build_policy(cfg.model, self.train_split).to(self.device)
+        self.parameters = [p for p in self.policy.parameters() if p.requires_grad]
+        self.optimizer = torch.optim.Adam(self.parameters, lr=cfg.il.lr, eps=cfg.train.adam_eps)
+        self.position = {"round": 0, "collected": False, "epoch": 0, "batch": 0}
+        self.counters = {"epochs": 0, "gradient_steps": 0, "samples": 0}
+        self.shards: dict[int, list[str]] = {}
+        self.best = {"spl": -1.0, "epoch": -1}
+        self.logger = ScalarLogger(self.out_dir)
+        self._train_envs: list | None = None
+        self._eval_envs: list | None = None
+        if cfg.train.init_checkpoint:
+            self.policy.load_state_dict(load_checkpoint(cfg.train.init_checkpoint)["model"])
+
+    # ---- sizes and schedule
+    @property
+    def rounds(self) -> int:
+        return 1 if self.cfg.il.mode == "teacher_forcing" else self.cfg.il.iterations
+
+    def _round_sizes(self) -> list[int]:
+        n = len(self.train_split.episodes)
+        per = n if self.cfg.il.episodes_per_iteration <= 0 else min(n, self.cfg.il.episodes_per_iteration)
+        return [per * (k + 1) for k in range(self.rounds)]
+
+    def total_batches(self) -> int:
+        b, e = self.cfg.il.batch_episodes, self.cfg.il.epochs_per_iteration
+        return sum(e * math.ceil(n / b) for n in self._round_sizes())
+
+    def done_batches(self) -> int:
+        b, e = self.cfg.il.batch_episodes, self.cfg.il.epochs_per_iteration
+        sizes = self._round_sizes()
+        done = sum(e * math.ceil(n / b) for n in sizes[: self.position["round"]])
+        if self.position["round"] < len(sizes):
+            done += self.position["epoch"] * math.ceil(sizes[self.position["round"]] / b) + self.position["batch"]
+        return done
+
+    # ---- checkpoints
+    def state(self) -> dict:
+        return {
+            "config": to_dict(self.cfg),
+            "trainer": "il",
+            "model": self.policy.state_dict(),
+            "vocab_size": embedding_rows(self.policy),
+            "optimizer": self.optimizer.state_dict(),
+            "counters": dict(self.counters),
+            "data": {"position": dict(self.position), "shards": {str(k): v for k, v in self.shards.items()}},
+            "rng": [capture_rng()],
+            "metrics": {"best_spl": self.best["spl"], "best_epoch": self.best["epoch"]},
+        }
+
+    def save(self, name: str = "latest.pt") -> Path:
+        return save_checkpoint(self.out_dir / name, **self.state())
+
+    def load(self, path: Path) -> None:
+        ckpt = load_checkpoint(path)
+        check_resume_config(ckpt["config"], to_dict(self.cfg), path)
+        if ckpt.get("trainer") != "il":
+            raise ConfigError(f"{path}: written by the {ckpt.get('trainer')!r} trainer, cannot resume it with IL")
+        self.policy.load_state_dict(ckpt["model"])
+        self.optimizer.load_state_dict(ckpt["optimizer"])
+        self.counters = dict(ckpt["counters"])
+        self.position = dict(ckpt["data"]["position"])
+        self.shards = {int(k): list(v) for k, v in ckpt["data"]["shards"].items()}
+        missing = [p for v in self.shards.values() for p in v if not (self.data_dir / p).is_file()]
+        if missing:
+            raise DataFileError(f"{path}: {len(missing)} IL shard(s) it refers to are missing under {self.data_dir} "
+                                f"(e.g. {missing[0]}); restore them or start a new out_dir")
+        self.best = {"spl": ckpt["metrics"]["best_spl"], "epoch": ckpt["metrics"]["best_epoch"]}
+        restore_rng(ckpt["rng"][0])
+
+    # ---- envs
+    def train_envs(self) -> list:
+        if self._train_envs is None:
+            self._train_envs = make_envs(self.cfg, self.cfg.train.split, self.cfg.train.num_envs)
+        return self._train_envs
+
+    def evaluate(self) -> dict[str, float]:
+        """Mode of every distribution on `train.eval_split` (first `eval_episodes`), sliding on."""
+        if self._eval_envs is None:
+            self._eval_envs = make_envs(self.cfg, self.cfg.train.eval_split, self.cfg.train.num_envs, sliding=True)
+        ids = [e.episode_id for e in self._eval_envs[0].episodes]
+        if self.cfg.train.eval_episodes > 0:
+            ids = ids[: self.cfg.train.eval_episodes]
+        return evaluate_policy(self.policy, self._eval_envs, ids, self.device)
+
+    # ---- one gradient step
+    def gradient_step(self, paths: list[Path]) -> dict[str, float]:
+        obs, masks, valid, labels = load_sequences(paths)
+        T, B = masks.shape
+        obs = {k: v.to(self.device) for k, v in obs.items()}
+        out = self.policy.forward_sequence(obs, self.policy.initial_state(B, self.device), masks.to(self.device))
+        labels = WaypointActionBatch(**{k: getattr(labels, k).to(self.device) for k in ("stop", "frame", "offset", "distance")})
+        loss, stats = il_loss(out.distribution, labels, valid.to(self.device), self.cfg.il.stop_weight)
+        self.optimizer.zero_grad()
+        loss.backward()
+        stats["il/grad_norm"] = float(torch.nn.utils.clip_grad_norm_(self.parameters, self.cfg.il.max_grad_norm))
+        self.optimizer.step()
+        self.counters["gradient_steps"] += 1
+        self.counters["samples"] += int(valid.sum())
+        return stats
+
+    def _epoch_batches(self, round_index: int, epoch: int) -> list[list[Path]]:
+        paths = [self.data_dir / p for k in range(round_index + 1) for p in self.shards[k]]
+        gen = torch.Generator().manual_seed(seeding.torch_seed(self.cfg.seed, 6, round_index, epoch))
+        order = torch.randperm(len(paths), generator=gen).tolist()
+        b = self.cfg.il.batch_episodes
+        return [[paths[i] for i in order[j : j + b]] for j in range(0, len(order), b)]
+
+    def _end_of_epoch(self, stats: dict[str, float]) -> None:
+        cfg = self.cfg.train
+        self.counters["epochs"] += 1
+        epoch = self.counters["epochs"]
+        if cfg.log_interval > 0 and epoch % cfg.log_interval == 0:
+            self.logger.log(stats, epoch)
+        if cfg.eval_interval > 0 and epoch % cfg.eval_interval == 0:
+            self._evaluate_and_keep_best()
+        if cfg.checkpoint_interval > 0 and epoch % cfg.checkpoint_interval == 0:
+            self.save()
+
+    def _evaluate_and_keep_best(self) -> dict[str, float]:
+        metrics = self.evaluate()
+        epoch = self.counters["epochs"]
+        self.logger.log({f"eval/{k}": v for k, v in metrics.items()}, epoch)
+        if metrics["spl"] > self.best["spl"]:
+            self.best = {"spl": metrics["spl"], "epoch": epoch}
+            self.save("best.pt")
+        return metrics
+
+    def run(self, resume: bool = False) -> Path:
+        """Train to the end (or until a stop request, after saving); returns the best checkpoint."""
+        latest = self.out_dir / "latest.pt"
+        if resume:
+            if not latest.is_file():
+                raise FileNotFoundError(f"--resume: no checkpoint at {latest}; run without --resume to start")
+            self.load(latest)
+        elif latest.is_file():
+            raise FileExistsError(f"{latest} exists: pass --resume to continue that run or choose a new out_dir")
+        atomic_write_text(self.out_dir / "config.yaml", to_yaml(self.cfg))
+        with self.stop, TrainingProgress(self.total_batches(), f"IL {self.cfg.il.mode}", self.progress_enabled,
+                                         self.done_batches()) as bar:
+            stopped = self._loop(bar)
+        if stopped:
+            self.save()
+            self.logger.close()
+            return latest
+        if self.best["epoch"] != self.counters["epochs"]:
+            self._evaluate_and_keep_best()
+        self.save()
+        self.logger.close()
+        return self.out_dir / "best.pt"
+
+    def _loop(self, bar: TrainingProgress) -> bool:
+        """The rounds; returns True when stopped early by a request (state saved by the caller)."""
+        pos = self.position
+        while pos["round"] < self.rounds:
+            k = pos["round"]
+            if not pos["collected"]:
+                bar.note(f"collecting round {k} (beta {round_beta(self.cfg, k):.2f})")
+                started = time.perf_counter()
+                results: list[EpisodeResult] = []
+                paths = collect_round(self.cfg, self.train_envs(), self.policy, k, self.data_dir, self.device,
+                                      results.append, lambda: self.stop.requested)
+                if self.stop.requested:
+                    return True
+                self.shards[k] = [str(p.relative_to(self.data_dir)) for p in paths]
+                pos.update(collected=True, epoch=0, batch=0)
+                n = max(len(results), 1)
+                self.logger.log({"il/collect_success": sum(r.success for r in results) / n,
+                                 "il/collect_spl": sum(r.spl for r in results) / n,
+                                 "il/collect_steps": float(sum(r.steps for r in results)),
+                                 "il/collect_seconds": time.perf_counter() - started,
+                                 "il/beta": round_beta(self.cfg, k)}, self.counters["epochs"])
+                self.save()
+            while pos["epoch"] < self.cfg.il.epochs_per_iteration:
+                batches = self._epoch_batches(k, pos["epoch"])
+                sums: dict[str, float] = {}
+                started, samples0 = time.perf_counter(), self.counters["samples"]
+                while pos["batch"] < len(batches):
+                    stats = self.gradient_step(batches[pos["batch"]])
+                    pos["batch"] += 1
+                    for key, v in stats.items():
+                        sums[key] = sums.get(key, 0.0) + v
+                    bar.advance(1, loss=stats["loss/total"], acc=stats["il/pano_accuracy"])
+                    if self.on_batch is not None:
+                        self.on_batch(self)
+                    if self.stop.requested:
+                        return True
+                seconds = time.perf_counter() - started
+                stats = {key: v / max(len(batches), 1) for key, v in sums.items()}
+                stats["perf/samples_per_s"] = (self.counters["samples"] - samples0) / max(seconds, 1e-9)
+                stats["il/round"] = float(k)
+                pos.update(epoch=pos["epoch"] + 1, batch=0)
+                self._end_of_epoch(stats)
+            pos.update(round=k + 1, collected=False, epoch=0, batch=0)
+        return False
+
+
+def train_il(cfg: ExperimentConfig, progress: bool = True, resume: bool = False) -> Path:
+    """Imitation-learn `cfg` end to end; returns the path of the best checkpoint (by val SPL)."""
+    return ILTrainer(cfg, progress).run(resume)
