@@ -139,6 +139,10 @@ def test_bad_input_is_a_clear_error(box_room):
         WalkableGrid.from_mesh(box_room, agent_radius=-1)
     with pytest.raises(ValueError, match="max_climb"):
         WalkableGrid.from_mesh(box_room, agent_height=0.1, max_climb=0.2)
+    stray = trimesh.util.concatenate([box_room, trimesh.creation.box(extents=(0.1, 0.1, 0.1))])
+    stray.vertices[-8:] += [500.0, 0.0, 500.0]
+    with pytest.raises(ValueError, match="stray far-away geometry"):
+        WalkableGrid.from_mesh(stray)
 
 
 def test_procedural_house_rooms_are_connected():

@@ -25,6 +25,8 @@ from waypoint_vln.fileio import DataFileError, atomic_write_bytes
 MAX_FLOOR_SLOPE_DEG = 30.0
 #: Most surfaces one downward ray column records (ceilings, furniture, floors, slab bottoms).
 MAX_RAY_LAYERS = 24
+#: Largest grid built (cells): 4000 x 4000, i.e. 200 x 200 m at 5 cm.
+MAX_GRID_CELLS = 16_000_000
 #: Version of the `.npz` layout and of the construction; bump when either changes.
 GRID_FORMAT_VERSION = 1
 
@@ -38,10 +40,10 @@ class WalkableGrid:
 
     Attributes: `cell` (m), `origin` (world x, z of the centre of cell [0, 0]), `walkable`
     bool[rows, cols], `floor_y` float32[rows, cols] (m, nan where no floor), `islands`
-    int32[rows, cols] (4-connected components of `walkable`, -1 elsewhere; two cells touching
-    only at a corner are not connected, so motion never squeezes between two blocked cells), `largest_island`
-    (id of the island with most cells, -1 when nothing is walkable), `params` (construction
-    parameters, used as the cache key).
+    int32[rows, cols] (4-connected components of `walkable`, -1 elsewhere: cells touching only
+    at a corner are not connected, as in fast marching and motion), `island_sizes` (cells per
+    island), `largest_island` (id of the island with most cells, -1 when nothing is walkable),
+    `params` (construction parameters, used as the cache key).
     """
 
     def __init__(self, cell: float, origin, walkable: np.ndarray, floor_y: np.ndarray,
@@ -98,6 +100,10 @@ class WalkableGrid:
         origin = np.array([lo[0] - cell / 2, lo[2] - cell / 2])
         cols = int(math.ceil((hi[0] - lo[0]) / cell)) + 2
         rows = int(math.ceil((hi[2] - lo[2]) / cell)) + 2
+        if rows * cols > MAX_GRID_CELLS:
+            raise ValueError(f"mesh spans {hi[0] - lo[0]:.1f} x {hi[2] - lo[2]:.1f} m: a {cell} m grid "
+                             f"would have {rows * cols:,} cells (limit {MAX_GRID_CELLS:,}); use a larger "
+                             "cell or remove stray far-away geometry")
         floor_y = _floor_heights(triangles, origin, rows, cols, cell, hi[1] + 1.0, max_climb)
         has_floor = np.isfinite(floor_y)
         obstacle = ~has_floor | _step_edges(floor_y, max_climb)
