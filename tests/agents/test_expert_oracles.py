@@ -40,6 +40,18 @@ def test_expert_waypoint_is_in_line_of_sight_and_in_range(pillar):
     target = state.position + action.r * forward_vector(state.heading + action.theta)
     assert pillar.grid.segment_is_walkable(state.position, target)
     assert abs(action.theta) > math.radians(5)  # it must veer round the pillar
+    # The target makes full progress (no detour beyond grid error) and lies near the shortest
+    # path (a shallow bend lets it pass the corner a little).
+    progress = pillar.geodesic_distance(state.position, goal) - pillar.geodesic_distance(target, goal)
+    assert progress == pytest.approx(action.r, abs=0.06)
+    path = pillar.shortest_path(state.position, goal)
+    assert min(distance_to_segment(target, a, b) for a, b in zip(path[:-1], path[1:], strict=True)) < 0.25
+
+
+def distance_to_segment(p, a, b) -> float:
+    p, a, b = (np.asarray(v, dtype=np.float64)[[0, 2]] for v in (p, a, b))
+    t = np.clip(np.dot(p - a, b - a) / max(np.dot(b - a, b - a), 1e-12), 0.0, 1.0)
+    return float(np.linalg.norm(p - (a + t * (b - a))))
 
 
 def test_expert_stops_near_the_goal_and_hpn_steps_are_fixed(pillar):
@@ -62,7 +74,7 @@ def run_episode(env, agent, episode_id):
             return info
 
 
-@pytest.mark.parametrize("navigator,sliding", [("cn", False), ("cn", True), ("dn", True)])
+@pytest.mark.parametrize("navigator,sliding", [("cn", False), ("cn", True), ("dn", False), ("dn", True)])
 def test_waypoint_oracles_succeed_on_generated_house(house, navigator, sliding):
     sim, episodes = house
     env = WaypointNavEnv(EnvConfig(navigator=navigator, allow_sliding=sliding), episodes, sim_factory=lambda s: sim)

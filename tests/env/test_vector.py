@@ -71,3 +71,18 @@ def test_reset_at_picks_an_episode():
         assert info["episode_id"] == 3
         with pytest.raises(ValueError, match="2 envs"):
             vec.step([WaypointAction.stop_action()])
+
+
+def test_a_dead_worker_is_reported():
+    import os
+    import signal
+
+    vec = VectorEnv([functools.partial(worlds.open_room_env, i) for i in range(2)], num_workers=2)
+    try:
+        vec.reset()
+        os.kill(vec._procs[1].pid, signal.SIGKILL)
+        vec._procs[1].join(timeout=10)
+        with pytest.raises(WorkerError, match="worker 1"):
+            vec.step([WaypointAction.stop_action()] * 2)
+    finally:
+        vec.close()

@@ -8,7 +8,7 @@ corner where the path leaves the line of sight) when nearer. Found without traci
 `num_rays` (360) straight rays from the agent, each kept up to where the agent could no longer walk
 it (checked at the sub-steps of `sim.agent.move_forward`, every cell / 2, with no corner
 squeezing); a ray point p lies on a shortest path when |p - agent| + D(p) <= D(agent) + slack
-(D = the goal's geodesic distance field; slack max(5 cm, 2 %) for the grid's error), and the target
+(D = the goal's geodesic distance field; slack 0.75 cell for its nearest-cell lookup), and the target
 is such a point with the smallest D(p). The waypoint is r = the distance to it clipped to
 [min_r, max_r] (WPN: 0.25-4.0 m), or the fixed `step` (HPN: 0.25 m) toward it, and theta its
 bearing relative to the heading (radians, CCW positive), decomposed into the nearest 30-deg frame
@@ -44,7 +44,8 @@ class ExpertConfig:
     stop_distance: float = 0.5
     """STOP when the geodesic distance to the goal is at most this."""
     num_rays: int = 360
-    """Rays cast from the agent to find the line-of-sight point closest to the goal (1 deg apart)."""
+    """Rays cast from the agent, evenly spaced from its heading (360: 1 deg apart; 24: the
+    15-deg headings the discrete navigator can face, used by oracle-dn)."""
 
     def validate(self) -> None:
         if not 0 < self.min_r <= self.max_r:
@@ -80,11 +81,11 @@ def walkable_rays(grid: WalkableGrid, position, headings: np.ndarray, length: fl
     return points, np.logical_and.accumulate(steps, axis=1)
 
 
-_PATH_SLACK_M = 0.05
-_PATH_SLACK_FRACTION = 0.02
+_PATH_SLACK_CELLS = 0.75
 """A ray point counts as on a shortest path when going there straight and on from there is at
-most max(5 cm, 2 % of the straight distance) longer than the geodesic distance from the agent
-(absorbs the distance field's grid error)."""
+most 0.75 cell (3.75 cm at 5 cm cells) longer than the geodesic distance from the agent: the
+nearest-cell field lookup is off by up to half a cell diagonal (measured on true shortest-path
+segments: 99th percentile 3.1 cm)."""
 
 
 class WaypointExpert:
@@ -102,7 +103,8 @@ class WaypointExpert:
         position = np.asarray(sim.state.position, dtype=np.float64)
         here = float(sim.geodesic_distance(position, goal))
         field = sim.geodesic.distance_field(np.asarray(goal, dtype=np.float64))
-        points, reachable = walkable_rays(grid, position, self._headings, self.config.max_r, grid.cell * SUBSTEP_CELLS)
+        headings = sim.state.heading + self._headings
+        points, reachable = walkable_rays(grid, position, headings, self.config.max_r, grid.cell * SUBSTEP_CELLS)
         candidates = points[reachable]
         if len(candidates) == 0 or not math.isfinite(here):
             return None
@@ -110,8 +112,9 @@ class WaypointExpert:
         remaining = field[rows, cols].astype(np.float64)
         travelled = np.hypot(candidates[:, 0] - position[0], candidates[:, 2] - position[2])
         # On a shortest path: walking there straight and then on costs no more than from here.
-        on_path = remaining + travelled <= here + np.maximum(_PATH_SLACK_M, _PATH_SLACK_FRACTION * travelled)
-        scores = np.where(on_path, remaining, np.inf)
+        on_path = remaining + travelled <= here + _PATH_SLACK_CELLS * grid.cell
+        # No ray along a shortest path (few rays): the point of most progress instead.
+        scores = np.where(on_path, remaining, np.inf) if on_path.any() else remaining
         best = int(np.argmin(scores))
         if not scores[best] < here:
             return None

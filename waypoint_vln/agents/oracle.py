@@ -1,7 +1,10 @@
 """Oracle agents that follow the geodesic shortest path (privileged: they read `env.sim`).
 
 - `OracleWaypointAgent("cn")` (oracle-cn): expert waypoints, run by an env with the continuous
-  navigator. `OracleWaypointAgent("dn")` (oracle-dn): the same waypoints with the discrete one.
+  navigator. `OracleWaypointAgent("dn")` (oracle-dn): expert waypoints restricted to the 24
+  headings 15 deg apart from the agent's (the directions the discrete navigator can walk exactly;
+  otherwise its 7.5-deg heading error clips corners the waypoint hugs, and without sliding it can
+  stay stuck there), run with the discrete navigator.
   The agent checks that the env's navigator is the one it names.
 - `OracleLowLevelAgent` (oracle-lowlevel): VLN-CE actions in `LowLevelNavEnv`. Each step: STOP
   when the geodesic distance to the goal is at most `stop_distance` (0.5 m). Otherwise it scores
@@ -50,7 +53,7 @@ class OracleWaypointAgent:
         if navigator not in ("cn", "dn"):
             raise ValueError(f"OracleWaypointAgent: navigator must be 'cn' or 'dn', got {navigator!r}")
         self.navigator = navigator
-        self.expert = WaypointExpert(expert)
+        self.expert = WaypointExpert(expert or (ExpertConfig(num_rays=_NUM_HEADINGS) if navigator == "dn" else None))
         self._env: Any = None
         self._goal: np.ndarray | None = None
 

@@ -163,6 +163,12 @@ class VectorEnv:
             self._procs.append(proc)
         self._closed = False
 
+    def _send(self, k: int, message) -> None:
+        try:
+            self._conns[k].send(message)
+        except (BrokenPipeError, ConnectionError, OSError) as e:
+            raise WorkerError(f"env worker {k} is gone (exit code {self._procs[k].exitcode}); close this VectorEnv and build a new one") from e
+
     def _receive(self, k: int):
         try:
             status, payload = self._conns[k].recv()
@@ -176,7 +182,7 @@ class VectorEnv:
         if self._closed:
             raise RuntimeError("VectorEnv: already closed")
         for k, block in enumerate(self._blocks):
-            self._conns[k].send((command, ([per_env[i] for i in block],)))
+            self._send(k, (command, ([per_env[i] for i in block],)))
         results: list = []
         errors: list[WorkerError] = []
         for k in range(len(self._blocks)):
@@ -197,7 +203,7 @@ class VectorEnv:
         if not 0 <= index < self.num_envs:
             raise IndexError(f"VectorEnv.reset_at: index {index} not in 0..{self.num_envs - 1}")
         k = next(k for k, block in enumerate(self._blocks) if index in block)
-        self._conns[k].send(("reset_at", (self._blocks[k].index(index), seed, options)))
+        self._send(k, ("reset_at", (self._blocks[k].index(index), seed, options)))
         return self._receive(k)
 
     def step(self, actions: Sequence[Any]):
