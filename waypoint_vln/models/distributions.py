@@ -192,7 +192,7 @@ class TruncatedNormal:
         mills = math.sqrt(math.pi / 2.0)
         denom = mills * (torch.special.erfcx(lo / math.sqrt(2.0)) - torch.special.erfcx(hi / math.sqrt(2.0)) * decay)
         r_near, r_far = 1.0 / denom, decay / denom
-        log_z = torch.where(central, self._log_z, zero)
+        log_z = torch.where(central, torch.where(self._far, _log_gauss_mass(a, b), self._log_z), zero)
         ca = torch.exp(_log_normal_pdf(torch.where(central, a, zero)) - log_z)
         cb = torch.exp(_log_normal_pdf(torch.where(central, b, zero)) - log_z)
         ra = torch.where(right, r_near, torch.where(left, r_far, ca))

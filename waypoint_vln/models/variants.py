@@ -41,6 +41,9 @@ def variant(name: str, **overrides) -> ModelConfig:
     """ModelConfig of a named variant (CPU sizes), with optional field overrides."""
     if name not in VARIANTS:
         raise ModelConfigError(f"unknown model variant {name!r}; choose one of {', '.join(VARIANTS)}")
+    clash = sorted({"distance", "offset"} & set(overrides))
+    if clash:
+        raise ModelConfigError(f"variant {name!r} fixes {', '.join(clash)}; pick another variant instead of overriding it")
     distance, offset = VARIANTS[name]
     config = dataclasses.replace(ModelConfig(), distance=distance, offset=offset, **overrides)
     config.validate()
