@@ -284,23 +284,25 @@ _CHAIR_GAP = 0.05  # metres between a table's edge and its chairs
 _CHAIR_REACH = _CHAIR_GAP + 2 * _CHAIR_HALF  # how far chairs stick out from a table's edge
 
 
-def model_dining_set(rng) -> Model:
-    """A table with two chairs per long side (and one at each end when long): table + chairs."""
+def model_dining_set(rng, compact: bool = False) -> Model:
+    """A table with two chairs per long side (and one at each end when long): table + chairs.
+    `compact`: a 1.2 m table with one chair at each end only (for narrow rooms)."""
     word = _pick(rng, ("wooden", "brown", "white", "black"))
     chair_word = _pick(rng, (word, "black", "white", "red", "blue"))
-    tw, td = float(rng.choice([1.4, 1.6, 1.8])), 0.9
+    tw, td = (1.2, 0.9) if compact else (float(rng.choice([1.4, 1.6, 1.8])), 0.9)
     pieces = [("table", word, _table_parts(tw, td, 0.75, PALETTE[word]))]
     chair = _chair_parts(PALETTE[chair_word])
     off = _CHAIR_GAP + _CHAIR_HALF
     # (x, z, quarter turns): each chair faces the table, its back (+z local) pointing away
-    spots = [(x, -td / 2 - off, 2) for x in (-tw / 4, tw / 4)]
-    spots += [(x, td / 2 + off, 0) for x in (-tw / 4, tw / 4)]
-    with_ends = tw >= 1.8
+    spots = [] if compact else [(x, -td / 2 - off, 2) for x in (-tw / 4, tw / 4)]
+    spots += [] if compact else [(x, td / 2 + off, 0) for x in (-tw / 4, tw / 4)]
+    with_ends = compact or tw >= 1.8
     if with_ends:
         spots += [(-tw / 2 - off, 0.0, 3), (tw / 2 + off, 0.0, 1)]
     for x, z, turns in spots:
         pieces.append(("chair", chair_word, [_place_part(p, turns, np.array([x, 0.0, z])) for p in chair]))
-    return pieces, tw + (2 * _CHAIR_REACH if with_ends else 0.0), td + 2 * _CHAIR_REACH
+    depth = td if compact else td + 2 * _CHAIR_REACH
+    return pieces, tw + (2 * _CHAIR_REACH if with_ends else 0.0), depth
 
 
 def model_desk_set(rng) -> Model:
@@ -474,6 +476,9 @@ MODELS: dict[str, Callable] = {
     "bathtub": model_bathtub, "fridge": model_fridge, "stove": model_stove, "counter": model_counter,
     "washer": model_washer, "dryer": model_dryer, "plant": model_plant, "lamp": model_lamp,
 }
+# A smaller model tried when a required one finds no valid spot (same categories).
+FALLBACK_MODELS = {"dining set": "small dining set"}
+MODELS["small dining set"] = lambda rng: model_dining_set(rng, compact=True)
 FURNISHING: dict[str, list[tuple[str, str, float]]] = {
     "bedroom": [("rug", "floor", 0.5), ("bed", "wall", 1.0), ("nightstand", "wall", 0.8),
                 ("dresser", "wall", 0.7), ("lamp", "corner", 0.6), ("plant", "corner", 0.4),
@@ -758,39 +763,50 @@ def _candidate(rng, inner: Rect, placement: str, w: float, d: float) -> tuple[in
 
 def _furnish(plan: _RoomPlan, builder: MeshBuilder, objects: list[SceneObject],
              rng: np.random.Generator) -> None:
-    inner = plan.rect.shrink(WALL_THICKNESS + 0.02)
     occupancy = _Occupancy(plan)
-    door_zones = [_door_zone(plan.rect, o, DOOR_ZONE_DEPTH, 0.15) for o in plan.openings]
     for name, placement, probability in FURNISHING[plan.type]:
         if rng.random() >= probability:
             continue
-        pieces, w, d = model_rug(rng, inner) if name == "rug" else MODELS[name](rng)
-        attempts = 200 if probability >= 1.0 else 30
-        for _ in range(attempts):
-            spot = _candidate(rng, inner, placement, w, d)
-            if spot is None:
-                break
-            turns, cx, cz = spot
-            fw, fd = (d, w) if turns % 2 else (w, d)
-            foot = Rect(cx - fw / 2, cz - fd / 2, cx + fw / 2, cz + fd / 2)
-            if placement != "floor":
-                if any(foot.intersects(z) for z in door_zones):
-                    continue
-                if any(foot.shrink(-ITEM_GAP).intersects(b) for b in plan.blockers):
-                    continue
-                if not occupancy.allows([*plan.blockers, foot]):
-                    continue
-                plan.blockers.append(foot)
-            offset = np.array([cx, 0.0, cz])
-            for category, color, parts in pieces:
-                placed = [_place_part(p, turns, offset) for p in parts]
-                for p in placed:
-                    builder.add_part(p)
-                lows, highs = zip(*(_part_bounds(p) for p in placed), strict=True)
-                objects.append(SceneObject(id=len(objects), category=category, color=color,
-                                           room_id=plan.id, bbox_min=np.min(lows, axis=0),
-                                           bbox_max=np.max(highs, axis=0)))
-            break
+        required = probability >= 1.0
+        placed = _place_model(plan, name, placement, 200 if required else 30, occupancy,
+                              builder, objects, rng)
+        if not placed and required and name in FALLBACK_MODELS:
+            _place_model(plan, FALLBACK_MODELS[name], placement, 200, occupancy, builder, objects, rng)
+
+
+def _place_model(plan: _RoomPlan, name: str, placement: str, attempts: int, occupancy: _Occupancy,
+                 builder: MeshBuilder, objects: list[SceneObject], rng: np.random.Generator) -> bool:
+    """Try `attempts` random spots for model `name`; add it (mesh + objects) at the first valid
+    one. Returns whether it was placed."""
+    inner = plan.rect.shrink(WALL_THICKNESS + 0.02)
+    pieces, w, d = model_rug(rng, inner) if name == "rug" else MODELS[name](rng)
+    door_zones = [_door_zone(plan.rect, o, DOOR_ZONE_DEPTH, 0.15) for o in plan.openings]
+    for _ in range(attempts):
+        spot = _candidate(rng, inner, placement, w, d)
+        if spot is None:
+            return False
+        turns, cx, cz = spot
+        fw, fd = (d, w) if turns % 2 else (w, d)
+        foot = Rect(cx - fw / 2, cz - fd / 2, cx + fw / 2, cz + fd / 2)
+        if placement != "floor":
+            if any(foot.intersects(z) for z in door_zones):
+                continue
+            if any(foot.shrink(-ITEM_GAP).intersects(b) for b in plan.blockers):
+                continue
+            if not occupancy.allows([*plan.blockers, foot]):
+                continue
+            plan.blockers.append(foot)
+        offset = np.array([cx, 0.0, cz])
+        for category, color, parts in pieces:
+            placed = [_place_part(p, turns, offset) for p in parts]
+            for p in placed:
+                builder.add_part(p)
+            lows, highs = zip(*(_part_bounds(p) for p in placed), strict=True)
+            objects.append(SceneObject(id=len(objects), category=category, color=color,
+                                       room_id=plan.id, bbox_min=np.min(lows, axis=0),
+                                       bbox_max=np.max(highs, axis=0)))
+        return True
+    return False
 
 
 def generate_house(seed: int) -> Scene:
