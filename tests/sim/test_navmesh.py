@@ -145,17 +145,20 @@ def test_bad_input_is_a_clear_error(box_room):
         WalkableGrid.from_mesh(stray)
 
 
-def test_procedural_house_rooms_are_connected():
+@pytest.mark.parametrize("seed", [0, 6])
+def test_procedural_house_rooms_are_connected(seed):
+    from matplotlib.path import Path
+
     from waypoint_vln.sim.procgen import generate_house
 
-    scene = generate_house(0)
+    scene = generate_house(seed)
     grid = WalkableGrid.from_mesh(scene.mesh)
     main = grid.islands == grid.largest_island
     assert main.sum() > 0.8 * grid.walkable.sum()
-    centres = grid.cell_to_world(*np.nonzero(main))
+    centres = grid.cell_to_world(*np.nonzero(main))[:, [0, 2]]
     for room in scene.rooms:
-        inside = [room.contains(x, z) for x, _, z in centres[:: max(1, len(centres) // 4000)]]
-        assert any(inside), f"room {room.id} ({room.type}) has no cell of the largest island"
+        inside = Path(room.polygon).contains_points(centres)
+        assert inside.sum() * grid.cell ** 2 > 0.5, f"room {room.id} ({room.type}) is not reachable"
 
 
 @pytest.mark.parametrize("name, min_area", [("simple_room", 50.0), ("stage_floor1", 1000.0)])
