@@ -329,24 +329,35 @@ def _stop_event(scene, goal_room, goal: np.ndarray, length: float) -> Event | No
 # ---------------------------------------------------------------- wording
 
 _TEMPLATES: dict[str, tuple[str, ...]] = {
-    "exit": ("exit the {room}", "walk out of the {room}", "leave the {room}", "go out of the {room}", "head out of the {room}"),
-    "enter": ("enter the {room}", "walk into the {room}", "go into the {room}", "head into the {room}", "step into the {room}"),
-    "through": ("walk through the {room}", "go through the {room}", "cross the {room}", "continue through the {room}"),
+    "exit": ("exit the {room}", "walk out of the {room}", "leave the {room}", "go out of the {room}",
+             "head out of the {room}", "step out of the {room}", "get out of the {room}", "move out of the {room}"),
+    "enter": ("enter the {room}", "walk into the {room}", "go into the {room}", "head into the {room}",
+              "step into the {room}", "proceed into the {room}", "continue into the {room}",
+              "make your way into the {room}", "go inside the {room}"),
+    "through": ("walk through the {room}", "go through the {room}", "cross the {room}", "continue through the {room}",
+                "pass through the {room}", "walk across the {room}", "make your way through the {room}",
+                "proceed through the {room}"),
     "pass": ("walk past the {thing}", "go past the {thing}", "pass the {thing} on your {side}", "walk by the {thing}",
-             "continue past the {thing}", "pass the {thing}"),
+             "continue past the {thing}", "pass the {thing}", "move past the {thing}", "keep the {thing} on your {side}",
+             "head past the {thing}", "go by the {thing}"),
     "stop": ("stop next to the {thing}", "stop near the {thing}", "wait by the {thing}", "stop in front of the {thing}",
-             "stop beside the {thing}", "wait next to the {thing}", "stop at the {thing} in the {room}"),
-    "stop_room": ("stop inside the {room}", "wait in the {room}", "stop once you are in the {room}", "stop in the {room}"),
-    "turn_plain": ("turn {dir}", "turn to your {dir}", "take a {dir}", "make a {dir}", "go {dir}"),
-    "turn_slight": ("turn slightly {dir}", "bear {dir}", "veer {dir}", "make a slight {dir}", "go slightly {dir}"),
+             "stop beside the {thing}", "wait next to the {thing}", "stop at the {thing} in the {room}",
+             "stop once you reach the {thing}", "stand next to the {thing}", "wait near the {thing}",
+             "stop when you get to the {thing}", "your goal is next to the {thing}"),
+    "stop_room": ("stop inside the {room}", "wait in the {room}", "stop once you are in the {room}", "stop in the {room}",
+                  "stand inside the {room}", "wait once you reach the {room}"),
+    "turn_plain": ("turn {dir}", "turn to your {dir}", "take a {dir}", "make a {dir}", "go {dir}", "take a {dir} turn",
+                   "make a {dir} turn", "turn to the {dir}", "head {dir}"),
+    "turn_slight": ("turn slightly {dir}", "bear {dir}", "veer {dir}", "make a slight {dir}", "go slightly {dir}",
+                    "take a slight {dir}", "curve {dir}"),
     "turn_around": ("turn around", "make a u-turn", "turn all the way around"),
-    "start_plain": ("turn {dir}", "turn to your {dir}", "face {dir}"),
-    "start_slight": ("turn slightly {dir}", "bear {dir}", "face slightly {dir}"),
-    "start_around": ("turn around", "turn around", "face the other way"),
+    "start_plain": ("turn {dir}", "turn to your {dir}", "face {dir}", "turn to the {dir}", "rotate {dir}"),
+    "start_slight": ("turn slightly {dir}", "bear {dir}", "face slightly {dir}", "turn a little {dir}"),
+    "start_around": ("turn around", "turn around", "face the other way", "turn all the way around"),
 }
 _HALLWAY_THROUGH = ("walk down the {room}", "go down the {room}", "walk along the {room}")
 _JOINERS = (" and ", " and ", " then ", " and then ")
-_OPENERS = ("", "", "", "now ", "next ")
+_OPENERS = ("now ", "next ", "then ")
 _FINISHERS = (" and wait there", " and wait")
 
 
@@ -383,10 +394,8 @@ def realize(plan: RoutePlan, rng: np.random.Generator) -> str:
         text = group[0]
         for c in group[1:]:
             text += str(rng.choice(_JOINERS)) + c
-        if not sentences:
-            text = str(rng.choice(_OPENERS[:3])) + text
-        elif rng.random() < 0.2:
-            text = str(rng.choice(_OPENERS[3:])) + text
+        if sentences and rng.random() < 0.2:
+            text = str(rng.choice(_OPENERS)) + text
         sentences.append(text[0].upper() + text[1:] + ".")
         i += size
     return " ".join(sentences)
