@@ -10,6 +10,9 @@ import numpy as np
 import pytest
 import trimesh
 
+from waypoint_vln.sim.maps import draw_pose, draw_scene_map
+from waypoint_vln.sim.navmesh import WalkableGrid
+from waypoint_vln.sim.procgen import generate_house
 from waypoint_vln.sim.render import PanoramaRenderer
 from waypoint_vln.sim.scene import Door, Room, Scene, SceneError, SceneObject
 
@@ -211,3 +214,39 @@ def test_room_at_polygons_and_levels():
     assert scene.room_at(0.5, 0.5, y=3.2) is upstairs
     assert scene.room_at(10.0, 10.0) is None
     assert l_shape.area == pytest.approx(7.0)
+
+
+def test_map_draws_rooms_objects_doors_and_walkable_area():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    house = generate_house(2)
+    grid = WalkableGrid.from_mesh(house.mesh)
+    fig, ax = plt.subplots()
+    draw_scene_map(ax, house, grid)
+    draw_pose(ax, [0.0, 0.0, 0.0], 0.5)
+    assert len(ax.patches) == len(house.rooms) + len(house.objects)
+    assert len(ax.images) == 1 and ax.images[0].get_array().shape[:2] == grid.walkable.shape
+    assert len([t for t in ax.texts if t.get_text() in {r.type for r in house.rooms}]) == len(house.rooms)
+    assert ax.get_ylim()[0] > ax.get_ylim()[1]  # -z up
+    plt.close(fig)
+
+
+def test_cli_generate_and_show(tmp_path):
+    from typer.testing import CliRunner
+
+    from waypoint_vln.cli import app
+
+    runner = CliRunner()
+    result = runner.invoke(app, ["scene", "generate", "--seed", "3", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / "house_0003.glb").exists() and (tmp_path / "house_0003.json").exists()
+    picture = tmp_path / "show.png"
+    result = runner.invoke(app, ["scene", "show", str(tmp_path / "house_0003.glb"), "--out", str(picture),
+                                 "--size", "16", "--heading", "90"])
+    assert result.exit_code == 0, result.output
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    result = runner.invoke(app, ["scene", "show", str(tmp_path / "missing.glb"), "--out", str(picture)])
+    assert result.exit_code == 2 and "missing.glb" in result.output
