@@ -34,7 +34,8 @@ def _labelled(splits):
     return [e for name in ("train", "val_seen", "val_unseen", WITHHELD_SPLIT) for e in splits[name].episodes]
 
 
-def test_split_sizes_follow_the_profile(splits):
+def test_split_sizes_follow_the_profile(tiny_benchmark, splits):
+    assert all(s["paths_short"] == 0 for s in read_json(tiny_benchmark / "benchmark.json")["splits"].values())
     paths = {"train": PROFILE.train_scenes * PROFILE.train_paths, "val_seen": PROFILE.val_seen_paths,
              "val_unseen": PROFILE.val_unseen_scenes * PROFILE.val_unseen_paths,
              "test": PROFILE.test_scenes * PROFILE.test_paths}

@@ -136,7 +136,8 @@ def register(app: typer.Typer) -> None:
             task = bar.add_task("scenes", total=PROFILES[profile].scene_count)
             summary = generate_benchmark(out, profile, seed, workers, progress=lambda done, total: bar.update(task, completed=done))
         for split, info in summary["splits"].items():
-            typer.echo(f"{split}: {info['episodes']} episodes, {info['paths']} paths, {len(info['scenes'])} scenes")
+            short = f" (warning: {info['paths_short']} paths short of the profile)" if info["paths_short"] else ""
+            typer.echo(f"{split}: {info['episodes']} episodes, {info['paths']} paths, {len(info['scenes'])} scenes{short}")
         typer.echo(f"wrote {out} in {summary['seconds']:.1f} s")
 
     @data_app.command("check")

@@ -284,7 +284,10 @@ def _sample_path(scene, sim, rooms: np.ndarray, landmark_cells: np.ndarray, rng,
 
 
 def generate_scene(out_dir: str, seed: int, k: int, counts: dict[str, int]) -> tuple[int, str, dict[str, list[PathRecord]]]:
-    """Build scene k, save it under `out_dir/scenes`, and sample its paths: (k, scene_id, {split: paths})."""
+    """Build scene k, save it under `out_dir/scenes`, and sample its paths: (k, scene_id, {split: paths}).
+
+    A scene that yields fewer paths than asked within TRIES_PER_PATH attempts per path returns
+    what it found; `generate_benchmark` reports the shortfall."""
     from waypoint_vln.sim.procgen import generate_house
     from waypoint_vln.sim.simulator import Simulator
 
@@ -313,9 +316,6 @@ def generate_scene(out_dir: str, seed: int, k: int, counts: dict[str, int]) -> t
             record = _sample_path(scene, sim, rooms, landmarks, rng, visible, avoid)
             if record is not None:
                 records.append(record)
-        if len(records) < wanted:
-            raise BenchmarkError(f"scene {scene.name}: found only {len(records)} of {wanted} {split} paths "
-                                 f"in {wanted * TRIES_PER_PATH} tries")
         taken.extend((np.array(r.start), np.array(r.goal)) for r in records)
         out[split] = records
     return k, scene_id, out
@@ -359,7 +359,9 @@ def _episodes(split: str, scene_paths: list[tuple[str, list[PathRecord]]], next_
 def generate_benchmark(out_dir: str | Path, profile: str | Profile = "tiny", seed: int = 0, workers: int = 2,
                        progress: Callable[[int, int], None] | None = None) -> dict:
     """Generate the benchmark into `out_dir` (see the module docstring); returns the summary
-    written to `out_dir/benchmark.json`. `progress(done, total)` is called after every scene."""
+    written to `out_dir/benchmark.json` (per split: scene ids, episodes, paths and `paths_short`,
+    the paths the profile asked for but the scenes did not yield). `progress(done, total)` is
+    called after every scene."""
     profile = PROFILES[profile] if isinstance(profile, str) else profile
     out_dir = Path(out_dir)
     started = time.perf_counter()
@@ -390,8 +392,10 @@ def generate_benchmark(out_dir: str | Path, profile: str | Profile = "tiny", see
         else:
             write_split(out_dir, split, episodes, vocab, gt)
         trajectory = trajectory_after
+        wanted = sum(profile.paths_for(k).get(split, 0) for k in range(profile.scene_count))
+        found = sum(len(p) for _, p in scene_paths)
         summary["splits"][split] = {"scenes": [s for s, _ in scene_paths], "episodes": len(episodes),
-                                    "paths": sum(len(p) for _, p in scene_paths)}
+                                    "paths": found, "paths_short": wanted - found}
     summary["seconds"] = time.perf_counter() - started
     write_json(out_dir / "benchmark.json", summary, indent=1)
     return summary
