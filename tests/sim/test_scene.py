@@ -122,6 +122,19 @@ def test_stage_config_frame_and_scale(tmp_path):
     np.testing.assert_allclose(centres[1], [0, 2, 0], atol=1e-5)  # "up"
 
 
+def test_mp3d_layout_gets_habitats_z_up_frame(tmp_path):
+    marker = trimesh.creation.box(extents=(0.2, 0.2, 0.2))
+    marker.apply_translation([0, 0, 1])  # 1 m up in a z-up mesh
+    scan = tmp_path / "mp3d" / "abcScan"
+    scan.mkdir(parents=True)
+    (scan / "abcScan.glb").write_bytes(trimesh.Scene(marker).export(file_type="glb"))
+    (tmp_path / "plain.glb").write_bytes(trimesh.Scene(marker).export(file_type="glb"))
+    np.testing.assert_allclose(Scene.load(scan / "abcScan.glb").mesh.triangles.reshape(-1, 3).mean(0),
+                               [0, 1, 0], atol=1e-6)
+    np.testing.assert_allclose(Scene.load(tmp_path / "plain.glb").mesh.triangles.reshape(-1, 3).mean(0),
+                               [0, 0, 1], atol=1e-6)
+
+
 def _floor_is_lowest_big_surface(scene: Scene) -> float:
     """Area-weighted height of the upward-facing surfaces, relative to the mesh's height span."""
     normals, areas = scene.mesh.face_normals, scene.mesh.area_faces

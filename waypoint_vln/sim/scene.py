@@ -29,6 +29,8 @@ from waypoint_vln.fileio import atomic_write_bytes, atomic_write_text
 SIDECAR_FORMAT = "waypoint-vln-scene"
 SIDECAR_VERSION = 1
 DEFAULT_FACE_COLOR = (160, 160, 160)
+# habitat-sim's default frame for a .glb without a stage config (Matterport3D: gravity along -z)
+MP3D_UP, MP3D_FRONT = (0.0, 0.0, 1.0), (0.0, 1.0, 0.0)
 
 
 class SceneError(ValueError):
@@ -215,8 +217,10 @@ class Scene:
 
         With a sidecar `<name>.json` (written by `save`) the mesh is already in the world frame
         and the annotations are read from it. Without one, a habitat `<name>.stage_config.json`
-        beside the mesh gives its frame (`up`, `front`, `scale`; `origin` is ignored), else the
-        glTF default (y up, -z front, metres) is used; such a scene has no rooms or objects.
+        beside the mesh gives its frame (`up`, `front`, `scale`; `origin` is ignored); else a
+        Matterport3D mesh (`.../mp3d/<scan>/<scan>.glb`) gets habitat's MP3D frame (z up, +y
+        front); else the glTF default (y up, -z front, metres) is used. Such scenes have no
+        rooms, objects or doors.
         """
         path = Path(path)
         if not path.exists():
@@ -232,6 +236,8 @@ class Scene:
             stage = path.with_name(path.stem + ".stage_config.json")
             if stage.exists():
                 parts.transform(_stage_transform(stage))
+            elif _is_mp3d_mesh(path):
+                parts.transform(_frame_matrix(MP3D_UP, MP3D_FRONT, np.ones(3), path))
         scene = parts.to_scene(name=meta["name"] if meta else path.stem)
         if meta is not None:
             _apply_sidecar(scene, meta, sidecar_path)
@@ -400,6 +406,11 @@ def _apply_sidecar(scene: Scene, meta: dict, path: Path) -> None:
     scene.ceiling_height = None if height is None else float(height)
 
 
+def _is_mp3d_mesh(path: Path) -> bool:
+    """True for `.../mp3d/<scan>/<scan>.glb` (VLN-CE's `scene_id` layout)."""
+    return path.parent.parent.name == "mp3d" and path.parent.name == path.stem
+
+
 def _stage_transform(path: Path) -> np.ndarray:
     """4x4 matrix taking the stage's frame (`up`, `front`, `scale`) to ours (y up, -z front)."""
     config = _read_json_file(path)
@@ -410,6 +421,12 @@ def _stage_transform(path: Path) -> np.ndarray:
         scale = np.broadcast_to(scale, (3,)) * float(config.get("units_to_meters", 1.0))
     except (TypeError, ValueError) as e:
         raise SceneError(f"{path}: 'up', 'front' and 'scale' must be 3-vectors ({e})") from e
+    return _frame_matrix(up, front, scale, path)
+
+
+def _frame_matrix(up, front, scale, path: Path) -> np.ndarray:
+    """4x4 matrix: scale per source axis, then rotate source `up` to +y and `front` to -z."""
+    up, front = np.asarray(up, np.float64), np.asarray(front, np.float64)
     up_norm = np.linalg.norm(up)
     front = front - up * np.dot(front, up) / max(up_norm**2, 1e-12)
     if up_norm < 1e-9 or np.linalg.norm(front) < 1e-9:
