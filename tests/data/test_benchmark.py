@@ -152,3 +152,21 @@ def test_generation_is_deterministic_for_a_seed(tiny_benchmark, tmp_path):
             if ours.exists():
                 assert ours.read_bytes() == again.read_bytes(), ours.name
     assert read_json(tmp_path / "benchmark.json")["splits"] == read_json(tiny_benchmark / "benchmark.json")["splits"]
+
+
+def test_visibility_rays_are_blocked_by_walls():
+    import trimesh
+
+    from waypoint_vln.data.benchmark import make_visibility
+    from waypoint_vln.sim.scene import SceneObject
+
+    wall = trimesh.creation.box(extents=[0.1, 2.5, 6.0])
+    wall.apply_translation([4.0, 1.25, 0.0])
+    lamp = trimesh.creation.box(extents=[0.4, 1.0, 0.4])
+    lamp.apply_translation([6.0, 0.5, 0.0])
+    visible = make_visibility(trimesh.util.concatenate([wall, lamp]))
+    obj = SceneObject(0, "lamp", "white", 0, [5.8, 0.0, -0.2], [6.2, 1.0, 0.2])
+    assert not visible(np.array([2.0, 1.25, 0.0]), obj)
+    assert visible(np.array([5.0, 1.25, 0.0]), obj)
+    assert not visible(np.array([2.0, 1.25, 4.0]), obj)  # crosses the wall at z = 2
+    assert visible(np.array([2.0, 1.25, 8.0]), obj)  # passes beyond the wall's end (z = 4 > 3)
