@@ -2,8 +2,8 @@
 
 Two stages:
 1. `plan_route(scene, path, start_heading)` turns the geometry into an ordered list of events
-   (deterministic): the initial turn (from the start heading to the first 0.5 m of path), the room the path leaves, the rooms it crosses and enters,
-   its turns (slight 35-60 deg, plain 60-135 deg, around > 135 deg), landmarks it passes (objects
+   (deterministic): the initial turn (from the start heading to the first 0.5 m of path), the
+   room the path leaves, the rooms it crosses and enters, its turns (slight 35-60 deg, plain 60-135 deg, around > 135 deg), landmarks it passes (objects
    within 1.5 m of the path, visible from it) and the stop landmark (an object within 1.0 m of the
    goal). Every room and object is named so that it is unambiguous at that point: an object by
    category, or colour + category when its room holds another object of that category; a room
@@ -47,6 +47,7 @@ SUCCESS_RADIUS = 3.0
 ADJACENT_GAP = 0.3
 """Rooms whose polygons are closer than this (m) count as neighbours."""
 EYE_HEIGHT = 1.25
+"""Metres above the floor from which landmarks must be visible (the camera height)."""
 
 Visibility = Callable[[np.ndarray, object], bool]
 """`(eye float[3], SceneObject) -> bool`: True when the object can be seen from the eye point."""
@@ -176,13 +177,14 @@ def _turn_words(angle: float) -> tuple[str, str] | None:
     return ("left" if angle > 0 else "right", "slight" if deg < TURN_DEG else "plain")
 
 
-def _reference(obj, others: list) -> tuple[bool, bool] | None:
-    """(referable, colour needed) for naming `obj` among `others` (objects of the same room)."""
+def _color_needed(obj, others: list) -> bool | None:
+    """Whether naming `obj` among `others` (objects of its room) needs its colour; None when
+    even colour + category would not single it out."""
     same = [o for o in others if o.id != obj.id and o.category == obj.category]
     if not same:
-        return True, False
+        return False
     if all(o.color != obj.color for o in same):
-        return True, True
+        return True
     return None
 
 
@@ -290,7 +292,7 @@ def _passed_landmarks(scene, room, points, s, s_in, s_out, length, is_visible) -
     for obj in others:
         dist = _box_distance(obj, xz)
         i = int(np.argmin(dist))
-        if obj.category in FLOOR_CATEGORIES or dist[i] > PASS_DISTANCE or _reference(obj, others) is None:
+        if obj.category in FLOOR_CATEGORIES or dist[i] > PASS_DISTANCE or _color_needed(obj, others) is None:
             continue
         eye = points[span][i] + np.array([0.0, EYE_HEIGHT, 0.0])
         if not is_visible(eye, obj):
@@ -303,7 +305,7 @@ def _passed_landmarks(scene, room, points, s, s_in, s_out, length, is_visible) -
     j = min(i + 2, len(xz) - 1)
     d = xz[j] - xz[max(j - 4, 0)]
     side = _wrap(_heading(obj.center[[0, 2]] - xz[i]) - _heading(d))
-    _, needed = _reference(obj, others)
+    needed = _color_needed(obj, others)
     return [Event("pass", float(stretch_s[i]), thing=obj.category, color=obj.color, color_needed=needed,
                   side="left" if side > 0 else "right")]
 
@@ -314,11 +316,11 @@ def _stop_event(scene, goal_room, goal: np.ndarray, length: float) -> Event | No
     for obj in others:
         extent = obj.bbox_max[[0, 2]] - obj.bbox_min[[0, 2]]
         dist = float(_box_distance(obj, goal[[0, 2]]))
-        if dist <= STOP_DISTANCE and extent.max() <= STOP_LANDMARK_SIZE and _reference(obj, others) is not None:
+        if dist <= STOP_DISTANCE and extent.max() <= STOP_LANDMARK_SIZE and _color_needed(obj, others) is not None:
             candidates.append((dist, obj.id, obj))
     if candidates:
         _, _, obj = min(candidates)
-        _, needed = _reference(obj, others)
+        needed = _color_needed(obj, others)
         return Event("stop", length, thing=obj.category, color=obj.color, color_needed=needed, room=room_words(goal_room.type))
     far = np.linalg.norm(goal_room.polygon - goal[[0, 2]], axis=1).max()
     if far <= SUCCESS_RADIUS:
