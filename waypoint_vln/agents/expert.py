@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from waypoint_vln.env.actions import WaypointAction, wrap_angle
+from waypoint_vln.sim import agent as motion
 from waypoint_vln.sim.agent import SUBSTEP_CELLS
 
 if TYPE_CHECKING:
@@ -88,6 +89,11 @@ nearest-cell field lookup is off by up to half a cell diagonal (measured on true
 segments: 99th percentile 3.1 cm)."""
 
 
+_TARGETS_TRIED = 8
+"""Targets tried, best first, until one is reached without collision (ray samples and the motion's
+sub-steps can differ by rounding)."""
+
+
 class WaypointExpert:
     """Privileged waypoint teacher over a simulator (see module docstring)."""
 
@@ -96,40 +102,63 @@ class WaypointExpert:
         self.config.validate()
         self._headings = np.arange(self.config.num_rays) * (2.0 * math.pi / self.config.num_rays)
 
-    def lookahead_point(self, sim: Simulator, goal) -> np.ndarray | None:
-        """The farthest shortest-path point the agent can walk to in a straight line within
-        `max_r`; None when the goal is unreachable or no such point is closer to it."""
+    def ranked_targets(self, sim: Simulator, goal, count: int = 1) -> np.ndarray:
+        """Up to `count` target points [k, 3], best first: the farthest shortest-path points the
+        agent can walk to in a straight line within `max_r`. Empty when the goal is unreachable
+        or no such point is closer to it than the agent."""
         grid = sim.grid
         position = np.asarray(sim.state.position, dtype=np.float64)
         here = float(sim.geodesic_distance(position, goal))
+        empty = np.zeros((0, 3))
+        if not math.isfinite(here):
+            return empty
         field = sim.geodesic.distance_field(np.asarray(goal, dtype=np.float64))
         headings = sim.state.heading + self._headings
         points, reachable = walkable_rays(grid, position, headings, self.config.max_r, grid.cell * SUBSTEP_CELLS)
         candidates = points[reachable]
-        if len(candidates) == 0 or not math.isfinite(here):
-            return None
+        if len(candidates) == 0:
+            return empty
         rows, cols = grid.world_to_cell(candidates)
         remaining = field[rows, cols].astype(np.float64)
         travelled = np.hypot(candidates[:, 0] - position[0], candidates[:, 2] - position[2])
         # On a shortest path: walking there straight and then on costs no more than from here.
         on_path = remaining + travelled <= here + _PATH_SLACK_CELLS * grid.cell
-        # No ray along a shortest path (few rays): the point of most progress instead.
+        # No ray along a shortest path (few rays): the points of most progress instead.
         scores = np.where(on_path, remaining, np.inf) if on_path.any() else remaining
-        best = int(np.argmin(scores))
-        if not scores[best] < here:
-            return None
-        return candidates[best]
+        count = min(count, len(scores))
+        top = np.argpartition(scores, count - 1)[:count]
+        top = top[np.argsort(scores[top], kind="stable")]
+        return candidates[top[scores[top] < here]]
+
+    def lookahead_point(self, sim: Simulator, goal) -> np.ndarray | None:
+        """The best target point (see `ranked_targets`), None when there is none."""
+        targets = self.ranked_targets(sim, goal)
+        return targets[0] if len(targets) else None
 
     def next_waypoint(self, sim: Simulator, goal) -> WaypointAction:
-        """STOP or the next waypoint from the simulator's current pose toward `goal`."""
+        """STOP or the next waypoint from the simulator's current pose toward `goal`.
+
+        Of the `_TARGETS_TRIED` best targets, the first whose waypoint the simulator's motion
+        (`sim.agent.move_forward`, no sliding) completes without collision; else the best.
+        """
         cfg = self.config
         position = np.asarray(sim.state.position, dtype=np.float64)
+        heading = sim.state.heading
         distance = float(sim.geodesic_distance(position, np.asarray(goal, dtype=np.float64)))
         if not math.isfinite(distance) or distance <= cfg.stop_distance:
             return WaypointAction.stop_action()
-        point = self.lookahead_point(sim, goal)
-        if point is None:
+        targets = self.ranked_targets(sim, goal, _TARGETS_TRIED)
+        if len(targets) == 0:
             return WaypointAction.stop_action()
+        for point in targets:
+            action = self._toward(position, heading, point)
+            _, collided = motion.move_forward(sim.grid, motion.AgentState(position, heading + action.theta), action.r, False)
+            if not collided:
+                return action
+        return self._toward(position, heading, targets[0])
+
+    def _toward(self, position: np.ndarray, heading: float, point: np.ndarray) -> WaypointAction:
+        cfg = self.config
         gap = math.hypot(point[0] - position[0], point[2] - position[2])
         r = cfg.step if cfg.step is not None else min(max(gap, cfg.min_r), cfg.max_r)
-        return WaypointAction.from_polar(r, bearing(position, sim.state.heading, point))
+        return WaypointAction.from_polar(r, bearing(position, heading, point))
