@@ -12,7 +12,7 @@ from waypoint_vln.agents.expert import ExpertConfig, WaypointExpert
 from waypoint_vln.agents.oracle import OracleLowLevelAgent, OracleWaypointAgent
 from waypoint_vln.env.actions import FRAME_SPACING_RAD, STOP
 from waypoint_vln.env.lowlevel_env import LowLevelNavEnv
-from waypoint_vln.env.waypoint_env import EnvConfig, WaypointNavEnv
+from waypoint_vln.env.waypoint_env import WaypointNavEnv
 from waypoint_vln.sim.agent import forward_vector
 from waypoint_vln.sim.procgen import generate_house
 
@@ -77,7 +77,7 @@ def run_episode(env, agent, episode_id):
 @pytest.mark.parametrize("navigator,sliding", [("cn", False), ("cn", True), ("dn", False), ("dn", True)])
 def test_waypoint_oracles_succeed_on_generated_house(house, navigator, sliding):
     sim, episodes = house
-    env = WaypointNavEnv(EnvConfig(navigator=navigator, allow_sliding=sliding), episodes, sim_factory=lambda s: sim)
+    env = WaypointNavEnv(worlds.env_config(navigator=navigator, allow_sliding=sliding), episodes, sim_factory=lambda s: sim)
     agent = OracleWaypointAgent(navigator)
     for ep in episodes:
         info = run_episode(env, agent, ep.episode_id)
@@ -92,7 +92,7 @@ def test_waypoint_oracles_succeed_on_generated_house(house, navigator, sliding):
 
 def test_lowlevel_oracle_succeeds_without_sliding(house):
     sim, episodes = house
-    env = LowLevelNavEnv(EnvConfig(allow_sliding=False), episodes, sim_factory=lambda s: sim)
+    env = LowLevelNavEnv(worlds.env_config(allow_sliding=False), episodes, sim_factory=lambda s: sim)
     agent = OracleLowLevelAgent()
     for ep in episodes:
         info = run_episode(env, agent, ep.episode_id)
@@ -102,7 +102,7 @@ def test_lowlevel_oracle_succeeds_without_sliding(house):
 
 def test_oracles_refuse_wrong_navigator_and_missing_goal(house):
     sim, episodes = house
-    env = WaypointNavEnv(EnvConfig(navigator="cn"), episodes, sim_factory=lambda s: sim)
+    env = WaypointNavEnv(worlds.env_config(navigator="cn"), episodes, sim_factory=lambda s: sim)
     env.reset()
     with pytest.raises(ValueError, match="navigator='dn'"):
         OracleWaypointAgent("dn").reset(env.episode, env)
@@ -122,8 +122,8 @@ def test_oracles_succeed_on_a_real_glb_scene(tmp_path):
     path = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "external_scenes" / "simple_room.glb"
     sim = Simulator.from_scene_file(path, worlds.TINY_SIM, cache_dir=tmp_path)
     episodes = worlds.sampled_episodes(sim, "simple_room.glb", 3, seed=1, min_distance=3.0)
-    for env, agent in ((WaypointNavEnv(EnvConfig(allow_sliding=True), episodes, sim_factory=lambda s: sim), OracleWaypointAgent("cn")),
-                       (LowLevelNavEnv(EnvConfig(allow_sliding=True), episodes, sim_factory=lambda s: sim), OracleLowLevelAgent())):
+    for env, agent in ((WaypointNavEnv(worlds.env_config(allow_sliding=True), episodes, sim_factory=lambda s: sim), OracleWaypointAgent("cn")),
+                       (LowLevelNavEnv(worlds.env_config(allow_sliding=True), episodes, sim_factory=lambda s: sim), OracleLowLevelAgent())):
         for ep in episodes:
             info = run_episode(env, agent, ep.episode_id)
             assert info["success"], (type(agent).__name__, ep.episode_id, info["distance_to_goal"])

@@ -11,7 +11,7 @@ import worlds
 from waypoint_vln.env.actions import MOVE_FORWARD, STOP, TURN_LEFT, WaypointAction
 from waypoint_vln.env.base import EnvStateError
 from waypoint_vln.env.lowlevel_env import LowLevelNavEnv
-from waypoint_vln.env.waypoint_env import EnvConfig, WaypointNavEnv
+from waypoint_vln.env.waypoint_env import WaypointNavEnv
 
 EPISODES = [worlds.episode(i, "open", [0.3 * i, 0.0, 1.0], [-2.0, 0.0, -3.0 + i], heading=0.5 * i) for i in range(4)]
 OBS_SPEC = {"rgb": (np.uint8, 4), "depth": (np.float32, 4), "instruction": (np.int64, 1),
@@ -31,8 +31,8 @@ def make(request, open_sim):
 
     def build(**config):
         if kind == "lowlevel":
-            return kind, LowLevelNavEnv(EnvConfig(**config), EPISODES, sim_factory=lambda s: open_sim)
-        return kind, WaypointNavEnv(EnvConfig(navigator=kind, **config), EPISODES, sim_factory=lambda s: open_sim)
+            return kind, LowLevelNavEnv(worlds.env_config(**config), EPISODES, sim_factory=lambda s: open_sim)
+        return kind, WaypointNavEnv(worlds.env_config(navigator=kind, **config), EPISODES, sim_factory=lambda s: open_sim)
 
     return build
 

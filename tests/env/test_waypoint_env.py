@@ -20,11 +20,11 @@ SIDEWAYS = worlds.episode(2, "open", [2.0, 0.0, 2.0], [-3.0, 0.0, 2.0], heading=
 
 
 def make_env(sim, config=None, episodes=(STRAIGHT, SIDEWAYS), env_class=WaypointNavEnv, rng=None):
-    return env_class(config or EnvConfig(), list(episodes), sim_factory=lambda scene_id: sim, rng=rng)
+    return env_class(config or worlds.env_config(), list(episodes), sim_factory=lambda scene_id: sim, rng=rng)
 
 
 def test_truncated_at_the_waypoint_limit(open_sim):
-    env = make_env(open_sim, EnvConfig(max_waypoint_steps=3))
+    env = make_env(open_sim, worlds.env_config(max_waypoint_steps=3))
     env.reset(options={"episode_id": 1})
     ends = []
     for _ in range(3):
@@ -35,7 +35,7 @@ def test_truncated_at_the_waypoint_limit(open_sim):
 
 
 def test_discrete_navigator_truncates_at_the_lowlevel_budget(open_sim):
-    env = make_env(open_sim, EnvConfig(navigator="dn", max_lowlevel_steps=10))
+    env = make_env(open_sim, worlds.env_config(navigator="dn", max_lowlevel_steps=10))
     env.reset(options={"episode_id": 1})
     _, _, terminated, truncated, info = env.step(WaypointAction.from_polar(4.0, 0.0))
     assert (terminated, truncated) == (False, True)
@@ -50,7 +50,7 @@ def test_unknown_episode_and_bad_action_raise(open_sim):
     with pytest.raises(TypeError, match="WaypointAction"):
         env.step(3)
     with pytest.raises(ValueError, match="navigator"):
-        make_env(open_sim, EnvConfig(navigator="teleport"))
+        make_env(open_sim, worlds.env_config(navigator="teleport"))
 
 
 def test_observations_shapes_dtypes_ranges(open_sim):
@@ -148,7 +148,7 @@ def test_continuous_navigator_records_one_rotation_and_translation(open_sim):
 
 
 def test_lowlevel_env_actions_limit_and_commands(open_sim):
-    env = make_env(open_sim, EnvConfig(max_lowlevel_steps=6), env_class=LowLevelNavEnv)
+    env = make_env(open_sim, worlds.env_config(max_lowlevel_steps=6), env_class=LowLevelNavEnv)
     obs, _ = env.reset(options={"episode_id": 1})
     assert obs["rgb"].shape[0] == 12
     with pytest.raises(ValueError, match="0..3"):
@@ -183,3 +183,9 @@ def test_scenes_are_loaded_from_scenes_dir_once_at_the_env_resolution(tmp_path):
         missing.reset()
     with pytest.raises(ValueError, match="scenes_dir"):
         WaypointNavEnv(EnvConfig(), episodes)
+
+
+def test_a_factory_simulator_must_match_the_configured_resolution(open_sim):
+    env = WaypointNavEnv(EnvConfig(rgb_size=32, depth_size=32), [STRAIGHT], sim_factory=lambda s: open_sim)
+    with pytest.raises(ValueError, match="16/16 px but EnvConfig asks for 32/32"):
+        env.reset()

@@ -9,6 +9,7 @@ import numpy as np
 import trimesh
 
 from waypoint_vln.data.episodes import Episode, Goal, Instruction
+from waypoint_vln.env.base import EnvConfig
 from waypoint_vln.sim.scene import Scene
 from waypoint_vln.sim.simulator import SimConfig, Simulator
 
@@ -36,6 +37,11 @@ def room_with_pillar() -> Scene:
     room = open_room()
     mesh = trimesh.util.concatenate([room.mesh, _slab(-1, 1, -1, 1, 0, 2.5)])
     return Scene(name="pillar_room", mesh=mesh)
+
+
+def env_config(**fields) -> EnvConfig:
+    """EnvConfig at the resolution of TINY_SIM (required with a sim_factory of these simulators)."""
+    return EnvConfig(rgb_size=TINY_SIM.rgb_size, depth_size=TINY_SIM.depth_size, **fields)
 
 
 def simulator(scene: Scene, config: SimConfig = TINY_SIM) -> Simulator:
@@ -74,12 +80,12 @@ def open_room_env(index: int, navigator: str = "cn", fail_on_step: bool = False)
     """A WaypointNavEnv over the open room with 4 fixed episodes, rng from the seed tree (picklable
     through functools.partial, for VectorEnv workers). `fail_on_step` makes `step` raise."""
     from waypoint_vln import seeding
-    from waypoint_vln.env.waypoint_env import EnvConfig, WaypointNavEnv
+    from waypoint_vln.env.waypoint_env import WaypointNavEnv
 
     sim = simulator(open_room())
     goals = [[0.0, 0.0, -5.0], [4.0, 0.0, 0.0], [-3.0, 0.0, 3.0], [2.0, 0.0, -4.0]]
     episodes = [episode(i, "open", [0.5, 0.0, 0.5], goal, heading=0.4 * i) for i, goal in enumerate(goals)]
-    env = WaypointNavEnv(EnvConfig(navigator=navigator, max_waypoint_steps=4), episodes,
+    env = WaypointNavEnv(env_config(navigator=navigator, max_waypoint_steps=4), episodes,
                          sim_factory=lambda scene_id: sim, rng=seeding.env_rng(0, 0, index, 4))
     if fail_on_step:
         def broken_step(action):

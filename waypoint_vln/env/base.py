@@ -53,10 +53,11 @@ class EnvConfig:
     """Slack reward per 0.25 m of predicted waypoint distance, and per STOP / low-level action."""
     slack_distance_unit: float = 0.25
     """Distance (metres) that costs one `slack_reward`."""
-    rgb_size: int = 64
-    """Side of each square RGB frame (pixels); overrides the simulator config."""
-    depth_size: int = 64
-    """Side of each square depth frame (pixels); overrides the simulator config."""
+    rgb_size: int = 48
+    """Side of each square RGB frame (pixels; 48 = the models' CPU default, paper: 224). Simulators
+    the env builds use it; one from `sim_factory` must render at this size."""
+    depth_size: int = 48
+    """Side of each square depth frame (pixels; 48 = the models' CPU default, paper: 256)."""
     instruction_length: int = 200
     """Token ids per instruction (padded with 0 / truncated)."""
     dn_arrival_tolerance: float = 0.13
@@ -130,6 +131,12 @@ class NavEnvBase:
         if sim is None:
             if self._sim_factory is not None:
                 sim = self._sim_factory(scene_id)
+                sizes = (sim.config.rgb_size, sim.config.depth_size)
+                if sizes != (self.config.rgb_size, self.config.depth_size):
+                    raise ValueError(
+                        f"env: the simulator for {scene_id!r} renders rgb/depth {sizes[0]}/{sizes[1]} px but EnvConfig asks for "
+                        f"{self.config.rgb_size}/{self.config.depth_size}; build both with the same sizes"
+                    )
             else:
                 from dataclasses import replace
 
