@@ -137,8 +137,9 @@ class PanoramaRenderer:
             lo, hi = f0 * per_frame, f1 * per_frame
             directions, origins = layout.directions[lo:hi], layout.origins[lo:hi]
             layout.rotate(heading, f0, f1, directions)
-            origins[:] = origin
-            self._shade_chunk(directions, origins, floor_y, f0, f1, rgb_out, depth_out)
+            for axis in range(3):  # three scalar fills: much faster than a broadcast row copy
+                origins[:, axis].fill(origin[axis])
+            self._shade_chunk(directions, origins, layout.upward[lo:hi], floor_y, f0, f1, rgb_out, depth_out)
 
         if self._pool is None:
             for task in tasks:
@@ -147,13 +148,13 @@ class PanoramaRenderer:
             list(self._pool.map(run, tasks))
         return {"rgb": rgb, "depth": depth}
 
-    def _shade_chunk(self, directions, origins, floor_y, f0, f1, rgb_out, depth_out) -> None:
+    def _shade_chunk(self, directions, origins, upward, floor_y, f0, f1, rgb_out, depth_out) -> None:
         """Cast one chunk of rays (frames f0..f1-1) and write its pixels into the outputs."""
         hit = self.embree.run(origins, directions, output=1)
         prim = hit["primID"]
         ceiling = None
         if self.scene.ceiling_height is not None:
-            ceiling = np.flatnonzero((prim < 0) & (directions[:, 1] > 1e-6))
+            ceiling = np.flatnonzero((prim < 0) & upward)
         if depth_out is not None:
             z = depth_out[f0:f1].reshape(-1)  # a view: write in place
             # Embree leaves tfar at 1e37 for misses, so the clip maps them to 1.0
@@ -187,20 +188,20 @@ class _Layout:
         self.ly = np.ascontiguousarray(y.ravel(), dtype=np.float32)
         self.directions = np.empty((N_FRAMES * self.per_frame, 3), np.float32)
         self.origins = np.empty_like(self.directions)
+        self.upward = np.tile(self.ly > 1e-6, N_FRAMES)  # rays that can reach a ceiling
 
     def rotate(self, heading: float, f0: int, f1: int, out: np.ndarray) -> None:
         """out[:] = directions of frames f0..f1-1 at `heading` ((f1 - f0) * H * W rows)."""
-        n = self.per_frame
-        for k, i in enumerate(range(f0, f1)):
-            angle = heading + math.radians(FRAME_STEP_DEG * i)
-            c, s = np.float32(math.cos(angle)), np.float32(math.sin(angle))
-            rows = out[k * n:(k + 1) * n]
-            # camera (x, y, -1) rotated about +y: x' = x c - s, z' = -x s - c
-            np.multiply(self.lx, c, out=rows[:, 0])
-            rows[:, 0] -= s
-            rows[:, 1] = self.ly
-            np.multiply(self.lx, -s, out=rows[:, 2])
-            rows[:, 2] -= c
+        angles = [heading + math.radians(FRAME_STEP_DEG * i) for i in range(f0, f1)]
+        c = np.array([math.cos(a) for a in angles], np.float32)[:, None]
+        s = np.array([math.sin(a) for a in angles], np.float32)[:, None]
+        frames = out.reshape(f1 - f0, self.per_frame, 3)
+        # camera (x, y, -1) rotated about +y: x' = x c - s, z' = -x s - c
+        np.multiply(self.lx, c, out=frames[:, :, 0])
+        frames[:, :, 0] -= s
+        frames[:, :, 1] = self.ly
+        np.multiply(self.lx, -s, out=frames[:, :, 2])
+        frames[:, :, 2] -= c
 
 
 def _face_shading(triangles: np.ndarray) -> np.ndarray:
