@@ -145,3 +145,15 @@ def test_rejects_bad_settings(house):
         PanoramaRenderer(house, 8, 8, hfov_deg=200)
     with pytest.raises(ValueError, match="rgb_size"):
         PanoramaRenderer(house, 0, 8)
+
+
+@pytest.mark.slow
+def test_sim_benchmark_smoke():
+    from waypoint_vln.bench.sim import run
+
+    result = run(quick=True)
+    for key in ("pano_per_s_64", "pano_per_s_paper", "raw_embree_s_per_pano_64", "render_s_per_pano_64",
+                "render_over_raw_64", "geodesic_field_ms", "geodesic_queries_per_s"):
+        assert result[key] > 0, key
+    assert result["render_over_raw_64"] == pytest.approx(
+        result["render_s_per_pano_64"] / result["raw_embree_s_per_pano_64"])
