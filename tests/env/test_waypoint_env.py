@@ -189,3 +189,10 @@ def test_a_factory_simulator_must_match_the_configured_resolution(open_sim):
     env = WaypointNavEnv(EnvConfig(rgb_size=32, depth_size=32), [STRAIGHT], sim_factory=lambda s: open_sim)
     with pytest.raises(ValueError, match="16/16 px but EnvConfig asks for 32/32"):
         env.reset()
+
+
+def test_a_start_off_the_walkable_area_names_the_episode(open_sim):
+    outside = worlds.episode(77, "open", [40.0, 0.0, 40.0], [0.0, 0.0, -1.0])
+    env = make_env(open_sim, episodes=[outside])
+    with pytest.raises(ValueError, match="episode 77 .*start_position"):
+        env.reset()

@@ -183,7 +183,15 @@ class NavEnvBase:
         episode = self._select_episode(options)
         self.episode = episode
         self.sim = self._simulator(episode.scene_id)
-        self.sim.set_state(np.asarray(episode.start_position, dtype=np.float64), float(episode.start_heading))
+        from waypoint_vln.sim.navmesh import SnapError
+
+        try:
+            self.sim.set_state(np.asarray(episode.start_position, dtype=np.float64), float(episode.start_heading))
+        except (SnapError, ValueError) as e:
+            raise ValueError(
+                f"env.reset: episode {episode.episode_id} ({episode.scene_id}): start_position {list(episode.start_position)} "
+                f"/ start_rotation {list(episode.start_rotation)} cannot be used ({e}); fix or drop the episode"
+            ) from e
         self.trajectory = Trajectory()
         self.trajectory.add_pose(self.sim.state.position, self.sim.state.heading)
         self.num_steps = 0
