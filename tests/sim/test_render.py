@@ -145,6 +145,13 @@ def test_rejects_bad_settings(house):
         PanoramaRenderer(house, 8, 8, hfov_deg=200)
     with pytest.raises(ValueError, match="rgb_size"):
         PanoramaRenderer(house, 0, 8)
+    renderer = PanoramaRenderer(house, 8, 8)
+    with pytest.raises(ValueError, match="position"):
+        renderer.render([0.0, float("nan"), 0.0], 0.0)
+    with pytest.raises(ValueError, match="position"):
+        renderer.render([0.0, 0.0], 0.0)
+    with pytest.raises(ValueError, match="heading"):
+        renderer.render([0.0, 0.0, 0.0], float("inf"))
 
 
 @pytest.mark.slow

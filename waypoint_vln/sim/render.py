@@ -109,15 +109,20 @@ class PanoramaRenderer:
         return layout
 
     def camera_origin(self, position) -> np.ndarray:
-        p = np.asarray(position, dtype=np.float64).reshape(3)
+        """float32[3]: the camera centre, `camera_height` m above the floor point `position`."""
+        p = np.asarray(position, dtype=np.float64).reshape(-1)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"PanoramaRenderer: position must be 3 finite metres [x, y, z], got {position!r}")
         return np.array([p[0], p[1] + self.camera_height, p[2]], dtype=np.float32)
 
     def render(self, position, heading: float) -> dict[str, np.ndarray]:
         """{"rgb": uint8[12, H, W, 3], "depth": float32[12, H', W', 1] in [0, 1]} at the pose
         (`position` a floor point [x, y, z] in metres, `heading` radians)."""
         origin = self.camera_origin(position)
-        floor_y = float(np.asarray(position, dtype=np.float64).reshape(3)[1])
+        floor_y = float(origin[1]) - self.camera_height
         heading = float(heading)
+        if not math.isfinite(heading):
+            raise ValueError(f"PanoramaRenderer: heading must be finite radians, got {heading!r}")
         rgb = np.empty((N_FRAMES, *self.rgb_size, 3), np.uint8)
         depth = np.empty((N_FRAMES, *self.depth_size, 1), np.float32)
         jobs = [(self.rgb_size, rgb, depth if self.depth_size == self.rgb_size else None)]
