@@ -65,6 +65,14 @@ def test_frames_are_exactly_30_degrees_apart(house, house_pose):
     assert not np.array_equal(panorama["rgb"][0], panorama["rgb"][1])
 
 
+def test_separate_rgb_and_depth_sizes_match_single_size_renders(house, house_pose):
+    split = PanoramaRenderer(house, rgb_size=16, depth_size=24).render(house_pose, 2.0)
+    rgb16 = PanoramaRenderer(house, 16, 16).render(house_pose, 2.0)
+    depth24 = PanoramaRenderer(house, 24, 24).render(house_pose, 2.0)
+    np.testing.assert_array_equal(split["rgb"], rgb16["rgb"])
+    np.testing.assert_array_equal(split["depth"], depth24["depth"])
+
+
 def test_camera_directions_layout():
     directions = camera_directions((8, 8), 90.0).reshape(12, 8, 8, 3)
     centre = directions[:, 3:5, 3:5].mean(axis=(1, 2))
@@ -108,10 +116,12 @@ def test_depth_clips_at_max_and_misses_read_max():
     assert np.all(depth[:, -1, :, 0] < 0.2)  # the floor is near
 
 
-def test_virtual_ceiling_has_depth_and_colour():
-    frames = PanoramaRenderer(_room_scene(ceiling_height=2.5), 16, 16).render([0, 0, 0], 0.0)
-    top = frames["depth"][:, 0, 6:10, 0]
-    direction = camera_directions((16, 16), 90.0).reshape(12, 16, 16, 3)[0, 0, 8]
+@pytest.mark.parametrize("depth_size", [16, 12])  # one shared cast, or separate casts
+def test_virtual_ceiling_has_depth_and_colour(depth_size):
+    frames = PanoramaRenderer(_room_scene(ceiling_height=2.5), 16, depth_size).render([0, 0, 0], 0.0)
+    mid = depth_size // 2
+    top = frames["depth"][:, 0, mid - 2:mid + 2, 0]
+    direction = camera_directions((depth_size, depth_size), 90.0).reshape(12, depth_size, depth_size, 3)[0, 0, mid]
     np.testing.assert_allclose(top * 10.0, (2.5 - 1.25) / direction[1], rtol=1e-4)  # plane at 2.5 m
     assert np.all(top < 1.0)
     assert frames["rgb"][:, 0, 6:10].min() > 150

@@ -31,6 +31,7 @@ AMBIENT = 0.5  # shade = AMBIENT + (1 - AMBIENT) * |normal . light|
 LIGHT_DIRECTION = np.array([0.4, 1.0, 0.25]) / np.linalg.norm([0.4, 1.0, 0.25])
 CEILING_RGB = (235, 235, 230)
 BACKGROUND_RGB = (0, 0, 0)
+_MISS_DISTANCE = 1e30  # Embree reports tfar = 1e37 for rays that hit nothing
 
 
 def _as_size(size: int | tuple[int, int], what: str) -> tuple[int, int]:
@@ -155,11 +156,19 @@ class PanoramaRenderer:
 
     def _shade_chunk(self, directions, origins, upward, floor_y, f0, f1, rgb_out, depth_out) -> None:
         """Cast one chunk of rays (frames f0..f1-1) and write its pixels into the outputs."""
-        hit = self.embree.run(origins, directions, output=1)
-        prim = hit["primID"]
+        # ask Embree only for what this chunk needs (full output costs ~5 % more)
+        if rgb_out is None:
+            hit = {"tfar": self.embree.run(origins, directions, query="DISTANCE")}
+            missed = hit["tfar"] > _MISS_DISTANCE
+        elif depth_out is None and self._texture is None:
+            hit = {"primID": self.embree.run(origins, directions, query="INTERSECT")}
+            missed = hit["primID"] < 0
+        else:
+            hit = self.embree.run(origins, directions, output=1)
+            missed = hit["primID"] < 0
         ceiling = None
         if self.scene.ceiling_height is not None:
-            ceiling = np.flatnonzero((prim < 0) & upward)
+            ceiling = np.flatnonzero(missed & upward)
         if depth_out is not None:
             z = depth_out[f0:f1].reshape(-1)  # a view: write in place
             # Embree leaves tfar at 1e37 for misses, so the clip maps them to 1.0
@@ -170,6 +179,7 @@ class PanoramaRenderer:
             np.minimum(z, np.float32(1.0), out=z)
         if rgb_out is not None:
             colors = rgb_out[f0:f1].reshape(-1, 3)  # a view: write in place
+            prim = hit["primID"]
             np.take(self._colors, prim, axis=0, out=colors)
             if self._texture is not None:
                 self._texture.apply(colors, prim, hit["u"], hit["v"], self._face_shade)
