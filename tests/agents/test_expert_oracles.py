@@ -123,7 +123,27 @@ def test_oracles_succeed_on_a_real_glb_scene(tmp_path):
     sim = Simulator.from_scene_file(path, worlds.TINY_SIM, cache_dir=tmp_path)
     episodes = worlds.sampled_episodes(sim, "simple_room.glb", 3, seed=1, min_distance=3.0)
     for env, agent in ((WaypointNavEnv(worlds.env_config(allow_sliding=True), episodes, sim_factory=lambda s: sim), OracleWaypointAgent("cn")),
-                       (LowLevelNavEnv(worlds.env_config(allow_sliding=True), episodes, sim_factory=lambda s: sim), OracleLowLevelAgent())):
+                       (LowLevelNavEnv(worlds.env_config(allow_sliding=True), episodes, sim_factory=lambda s, sim=sim: sim), OracleLowLevelAgent())):
         for ep in episodes:
             info = run_episode(env, agent, ep.episode_id)
             assert info["success"], (type(agent).__name__, ep.episode_id, info["distance_to_goal"])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["cn", "dn", "lowlevel"])
+@pytest.mark.parametrize("sliding", [False, True])
+def test_oracles_succeed_on_many_generated_houses(kind, sliding):
+    """6 houses x 8 episodes each (geodesic >= 3 m): every oracle episode succeeds."""
+    for seed in range(6):
+        sim = worlds.simulator(generate_house(seed))
+        episodes = worlds.sampled_episodes(sim, "house", 8, seed=seed, min_distance=3.0)
+        if kind == "lowlevel":
+            env, agent = LowLevelNavEnv(worlds.env_config(allow_sliding=sliding), episodes, sim_factory=lambda s, sim=sim: sim), OracleLowLevelAgent()
+        else:
+            env = WaypointNavEnv(worlds.env_config(navigator=kind, allow_sliding=sliding), episodes, sim_factory=lambda s, sim=sim: sim)
+            agent = OracleWaypointAgent(kind)
+        for ep in episodes:
+            info = run_episode(env, agent, ep.episode_id)
+            assert info["success"], (seed, ep.episode_id, info["distance_to_goal"])
+            if kind == "cn":
+                assert info["trajectory"].collisions == 0
