@@ -8,12 +8,12 @@ import pytest
 
 from waypoint_vln.eval.motion_model import MotionModel
 from waypoint_vln.eval.sct import (
+    CollisionMap,
     RRTStarConfig,
     minimal_time,
     plan_minimal_time,
     plot_convergence,
     sct,
-    segments_free,
     turn_degrees,
 )
 from waypoint_vln.sim.geodesic import GeodesicOracle
@@ -75,7 +75,7 @@ def test_l_corridor_below_the_oracle_path_and_above_a_lower_bound(l_corridor):
     lower = MODEL.translation_time(d0 - 3.0 - 1.0) + MODEL.rotation_time(45.0)  # must turn to leave the first leg
     assert lower <= result.time_s <= polyline_time(oracle.shortest_path(start, goal), heading, MODEL)
     assert result.path[0] == pytest.approx(start) and field[l_corridor.world_to_cell(result.path[-1])] < 3.0
-    assert segments_free(l_corridor, result.path[:-1, [0, 2]], result.path[-1, [0, 2]])[-1]
+    assert CollisionMap(l_corridor, field).segments_free(result.path[:-1, [0, 2]], result.path[-1, [0, 2]])[-1]
     again = plan_minimal_time(l_corridor, field, start, heading, MODEL, FAST)
     assert again.time_s == result.time_s  # fixed seed
 
@@ -101,13 +101,19 @@ def test_sct_formula():
     assert sct(1.0, 5.0, 10.0) == 1.0  # C < T can only come from an approximate T; capped at 1
 
 
-def test_segments_free_agrees_with_grid(l_corridor):
+def test_segments_free_agrees_with_grid():
     rng = np.random.default_rng(0)
-    starts = rng.uniform(-0.5, 11, size=(200, 2))
-    end = np.array([9.3, 0.5])
-    expected = [l_corridor.segment_is_walkable([s[0], 0, s[1]], [end[0], 0, end[1]]) for s in starts]
-    assert segments_free(l_corridor, starts, end).tolist() == expected
-    assert any(expected)
+    blocks = rng.uniform(size=(231, 231)) < 0.02  # scattered blocked cells, many corner contacts
+    grid = grid_from(lambda x, z: (x > 0) & (x < 10) & (z > 0) & (z < 10) & ~blocks)
+    collision = CollisionMap(grid, np.zeros(grid.walkable.shape))
+    for end in rng.uniform(0, 10, size=(5, 2)):
+        starts = rng.uniform(-0.5, 11, size=(100, 2))
+        expected = [grid.segment_is_walkable([s[0], 0, s[1]], [end[0], 0, end[1]]) for s in starts]
+        assert collision.segments_free(starts, end).tolist() == expected
+    short = rng.uniform(4, 6, size=(100, 2))
+    expected = [grid.segment_is_walkable([s[0], 0, s[1]], [5.0, 0, 5.02]) for s in short]
+    assert collision.segments_free(short, np.array([5.0, 5.02])).tolist() == expected
+    assert any(expected) and not all(expected)
 
 
 def test_cache_per_episode_and_motion_model(tmp_path, corridor):

@@ -1,9 +1,91 @@
-"""`waypoint-vln` commands of this group (being written; see docs/contracts.md)."""
+"""`waypoint-vln eval`: run an agent over a split (metrics, EET, SCT, report) or compare runs."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Annotated
+
 import typer
+
+AGENT_HELP = "Built-in agent: oracle-cn, oracle-dn, oracle-lowlevel, random, forward (ignored with --checkpoint)."
 
 
 def register(app: typer.Typer) -> None:
     """Attach this module's commands to the main app."""
+
+    @app.command("eval")
+    def eval_command(
+        runs: Annotated[list[Path], typer.Argument(help="Run directories to compare (with --compare).")] = None,
+        agent: Annotated[str, typer.Option(help=AGENT_HELP)] = "oracle-cn",
+        checkpoint: Annotated[Path, typer.Option(help="Evaluate a trained model checkpoint instead of a built-in agent.")] = None,
+        navigator: Annotated[str, typer.Option(help="Navigator for --checkpoint: cn or dn (default cn).")] = None,
+        data: Annotated[Path, typer.Option(help="Dataset directory holding <split>/<split>.json.gz and scenes/.")] = None,
+        split: Annotated[str, typer.Option(help="Split to evaluate.")] = "val_unseen",
+        workers: Annotated[int, typer.Option(min=1, help="Worker processes (results do not depend on it).")] = 1,
+        out: Annotated[Path, typer.Option(help="Run directory to write.")] = None,
+        report: Annotated[bool, typer.Option("--report", help="Also write <out>/report/index.html with per-episode maps.")] = False,
+        robot: Annotated[str, typer.Option(help="Motion model for EET/SCT: built-in profile name or YAML file.")] = "locobot-movebase",
+        max_episodes: Annotated[int, typer.Option(min=1, help="Evaluate only the first K episodes.")] = None,
+        dtw: Annotated[str, typer.Option(help="nDTW method: exact or fastdtw (VLN-CE's approximation).")] = "exact",
+        sct: Annotated[bool, typer.Option("--sct/--no-sct", help="Compute T by RRT* and SCT.")] = True,
+        rrt_iterations: Annotated[int, typer.Option(min=1, help="RRT* iterations per episode.")] = 1500,
+        sct_cache: Annotated[Path, typer.Option(help="Folder caching RRT* times (default <data>/sct_cache, or <out>/sct_cache if not writable).")] = None,
+        compare: Annotated[bool, typer.Option("--compare", help="Print a side-by-side table of the RUNS directories and exit.")] = False,
+    ) -> None:
+        """Evaluate an agent on a split: writes episodes.jsonl, summary.json/.md, predictions.json."""
+        from rich.console import Console
+
+        from waypoint_vln.eval.evaluator import compare_runs
+
+        console = Console()
+        if compare:
+            if not runs:
+                raise typer.BadParameter("give the run directories to compare, e.g. `eval --compare RUN1 RUN2`")
+            console.print(compare_runs(runs), markup=False)
+            return
+        if runs:
+            raise typer.BadParameter("run directories are only accepted with --compare")
+        if data is None or out is None:
+            raise typer.BadParameter("--data and --out are required to evaluate (or use --compare RUN...)")
+        summary = _evaluate(agent, checkpoint, navigator, data, split, workers, out, robot, max_episodes, dtw, sct,
+                            rrt_iterations, sct_cache)
+        if report:
+            from waypoint_vln.eval.report import write_report
+
+            index = write_report(out, data, split)
+            console.print(f"report: {index}")
+        console.print(compare_runs([out]), markup=False)
+        console.print(f"{summary['num_episodes']} episodes -> {out}")
+
+
+def _evaluate(agent, checkpoint, navigator, data, split, workers, out, robot, max_episodes, dtw, sct, rrt_iterations, sct_cache) -> dict:
+    import os
+
+    from waypoint_vln.data.episodes import load_split
+    from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate
+
+    if checkpoint is not None:
+        from waypoint_vln.agents.policy import policy_agent_factory
+
+        navigator = navigator or "cn"
+        factory, description = policy_agent_factory(checkpoint, navigator), f"{checkpoint} ({navigator})"
+    else:
+        try:
+            factory, default_navigator = builtin_agent(agent)
+        except ValueError as e:
+            raise typer.BadParameter(str(e)) from e
+        if navigator is not None and navigator != default_navigator:
+            raise typer.BadParameter(f"--navigator {navigator}: agent {agent} runs with the {default_navigator} navigator")
+        navigator, description = default_navigator, agent
+    if sct_cache is None:
+        sct_cache = data / "sct_cache" if os.access(data, os.W_OK) else out / "sct_cache"
+    config = EvalConfig(navigator=navigator, dtw_method=dtw, robot=robot, compute_sct=sct, rrt_iterations=rrt_iterations)
+    try:
+        config.validate()
+        from waypoint_vln.eval.motion_model import MotionModel
+
+        MotionModel.load(robot)
+    except ValueError as e:
+        raise typer.BadParameter(str(e)) from e
+    return evaluate(factory, load_split(data, split), out, config, workers=workers, max_episodes=max_episodes,
+                    sct_cache=sct_cache, description=description)

@@ -44,7 +44,7 @@ class RRTStarConfig:
     """tree extension attempts (samples)"""
     max_edge: float = 4.0
     """metres: samples are steered to at most this far from the nearest tree node"""
-    connect_radius: float = 6.0
+    connect_radius: float = 4.0
     """metres: nodes considered for choose-parent and rewire"""
     goal_bias: float = 0.1
     """probability that a sample is drawn from the goal region"""
@@ -81,30 +81,75 @@ def turn_degrees(from_heading: np.ndarray, to_heading: np.ndarray) -> np.ndarray
     return np.degrees(delta)
 
 
-def segments_free(grid, starts: np.ndarray, end: np.ndarray) -> np.ndarray:
-    """bool[K]: `grid.segment_is_walkable` for the segments from each of `starts` (float[K, 2]
-    x-z) to `end` (float[2]), vectorised over K: points every cell / 4, both ends included."""
-    lengths = np.linalg.norm(starts - end, axis=1)
-    count = int(np.ceil(lengths.max(initial=0.0) / (grid.cell / 4))) + 1
-    t = np.linspace(0.0, 1.0, count)[None, :, None]
-    xz = starts[:, None, :] + t * (end - starts)[:, None, :]
-    points = np.stack([xz[..., 0], np.zeros(xz.shape[:2]), xz[..., 1]], axis=-1)
-    return np.asarray(grid.is_navigable(points)).reshape(len(starts), count).all(axis=1)
+class CollisionMap:
+    """Fast vectorised queries on one `WalkableGrid` (x-z metres): the same cell rounding and
+    segment rule as `WalkableGrid.segment_is_walkable`, on arrays padded by one blocked cell."""
+
+    def __init__(self, grid, goal_distance: np.ndarray):
+        self.cell = float(grid.cell)
+        self.origin = np.asarray(grid.origin, dtype=np.float64)
+        self.shape = grid.walkable.shape
+        self.walkable = np.pad(np.asarray(grid.walkable, dtype=bool), 1, constant_values=False)
+        reachable = np.where(grid.walkable, goal_distance, np.inf)
+        self.goal_distance = np.pad(reachable.astype(np.float64), 1, constant_values=np.inf)
+
+    def _flat_cells(self, xz: np.ndarray, clip: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Padded (rows, cols) of points [..., 2] (`WalkableGrid.world_to_cell` rounding);
+        with `clip`, points off the grid map to the blocked border."""
+        cols = np.floor((xz[..., 0] - self.origin[0]) * (1.0 / self.cell) + 1.5).astype(np.int64)
+        rows = np.floor((xz[..., 1] - self.origin[1]) * (1.0 / self.cell) + 1.5).astype(np.int64)
+        if clip:
+            return np.clip(rows, 0, self.shape[0] + 1), np.clip(cols, 0, self.shape[1] + 1)
+        return rows, cols
+
+    def goal_distance_at(self, xz: np.ndarray) -> np.ndarray:
+        """Geodesic metres to the goal at points [..., 2] (inf off the reachable area)."""
+        rows, cols = self._flat_cells(np.asarray(xz, dtype=np.float64), clip=True)
+        return self.goal_distance[rows, cols]
+
+    def _sample_cells(self, starts: np.ndarray, end: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+        """Padded cells of points at most `spacing` apart along each segment (both ends), [K, n].
+        Segments between points on the grid stay inside its bounding box: no clipping needed."""
+        lengths = np.linalg.norm(starts - end, axis=1)
+        counts = np.ceil(lengths / spacing).astype(np.int64) + 1
+        steps = np.arange(int(counts.max(initial=1)), dtype=np.float64)
+        t = np.minimum(steps[None, :] / np.maximum(counts - 1, 1)[:, None], 1.0)
+        scale = 1.0 / self.cell
+        a = (starts - self.origin) * scale + 1.5  # padded cell coordinates (+0.5 rounding, +1 pad)
+        b = (end - self.origin) * scale + 1.5
+        cols = np.floor(a[:, :1] + t * (b[0] - a[:, :1])).astype(np.int64)
+        rows = np.floor(a[:, 1:] + t * (b[1] - a[:, 1:])).astype(np.int64)
+        return rows, cols
+
+    def segments_free(self, starts: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """bool[K]: `segment_is_walkable` of each segment starts[k] -> end (x-z points on the
+        grid), vectorised: every cell / 4 along the segment (both ends), no squeezing between
+        blocked cells that touch only at a corner."""
+        rows, cols = self._sample_cells(starts, end, self.cell / 4)
+        width = self.walkable.shape[1]
+        flat = self.walkable.ravel()
+        index = rows * width + cols
+        free = flat[index]
+        diagonal = (rows[:, 1:] != rows[:, :-1]) & (cols[:, 1:] != cols[:, :-1])
+        if diagonal.any():
+            sides = flat[rows[:, :-1] * width + cols[:, 1:]] | flat[index[:, 1:] - cols[:, 1:] + cols[:, :-1]]
+            free[:, 1:] &= ~diagonal | sides
+        return free.all(axis=1)
 
 
-def _cheapest_free(grid, starts: np.ndarray, end: np.ndarray, totals: np.ndarray, chunk: int = 8) -> int:
-    """Index of the cheapest of `starts` with a free segment to `end` (-1 if none); checks
-    candidates in cost order, a chunk at a time, so most segments are never tested."""
+def _cheapest_free(collision: CollisionMap, starts: np.ndarray, end: np.ndarray, totals: np.ndarray, first: int = 8) -> int:
+    """Index of the cheapest of `starts` with a free segment to `end` (-1 if none): the `first`
+    cheapest candidates are checked, then (if all are blocked) the rest in one batch."""
     order = np.argsort(totals, kind="stable")
-    for lo in range(0, len(order), chunk):
-        block = order[lo:lo + chunk]
-        free = segments_free(grid, starts[block], end)
-        if free.any():
-            return int(block[np.argmax(free)])
+    for block in (order[:first], order[first:]):
+        if len(block):
+            free = collision.segments_free(starts[block], end)
+            if free.any():
+                return int(block[np.argmax(free)])
     return -1
 
 
-def _rewire(tree: _Tree, model: MotionModel, grid, near: np.ndarray, node: int) -> None:
+def _rewire(tree: _Tree, model: MotionModel, collision: CollisionMap, near: np.ndarray, node: int) -> None:
     """Offer the new `node` as parent to its neighbours whose cost it would lower (RRT* rewire)."""
     others = near[(near != tree.parent[node]) & (near != 0)]
     if not len(others):
@@ -115,7 +160,7 @@ def _rewire(tree: _Tree, model: MotionModel, grid, near: np.ndarray, node: int) 
         + model.translation_time(np.linalg.norm(delta, axis=1))
     better = others[via < tree.cost[others] - 1e-9]
     if len(better):
-        better = better[segments_free(grid, tree.pos[better], tree.pos[node])]
+        better = better[collision.segments_free(tree.pos[better], tree.pos[node])]
     for other in better:
         tree.try_rewire(model, int(other), node)
 
@@ -187,25 +232,14 @@ class _Planner:
     def __init__(self, grid, goal_distance: np.ndarray, start_xz: np.ndarray, start_heading: float,
                  model: MotionModel, config: RRTStarConfig):
         self.grid, self.model, self.config = grid, model, config
-        self.goal_distance = goal_distance
-        self.reachable = grid.walkable & np.isfinite(goal_distance)
-        self.sample_cells = np.argwhere(self.reachable)
-        self.goal_cells = np.argwhere(self.reachable & (goal_distance < config.success_distance))
+        self.collision = CollisionMap(grid, goal_distance)
+        reachable = grid.walkable & np.isfinite(goal_distance)
+        self.sample_cells = np.argwhere(reachable)
+        self.goal_cells = np.argwhere(reachable & (goal_distance < config.success_distance))
         self.rng = np.random.default_rng(config.seed)
         self.tree = _Tree(config.iterations + 1, start_xz, start_heading)
         self.snap = math.radians(config.snap_deg)
-
-    def goal_distance_at(self, xz: np.ndarray) -> np.ndarray:
-        """Geodesic metres to the goal at points float[..., 2] (inf off the reachable area)."""
-        xz = np.asarray(xz, dtype=np.float64)
-        rows, cols = self.grid.world_to_cell(np.stack([xz[..., 0], np.zeros(xz.shape[:-1]), xz[..., 1]], -1))
-        rows, cols = np.atleast_1d(rows), np.atleast_1d(cols)
-        inside = (rows >= 0) & (rows < self.reachable.shape[0]) & (cols >= 0) & (cols < self.reachable.shape[1])
-        out = np.full(rows.shape, np.inf)
-        ok = inside.copy()
-        ok[inside] = self.reachable[rows[inside], cols[inside]]
-        out[ok] = self.goal_distance[rows[ok], cols[ok]]
-        return out.reshape(xz.shape[:-1])
+        self.goal_distance_at = self.collision.goal_distance_at
 
     def sample(self) -> np.ndarray:
         pool = self.goal_cells if self.rng.random() < self.config.goal_bias else self.sample_cells
@@ -249,19 +283,19 @@ class _Planner:
         near = np.flatnonzero(np.linalg.norm(tree.pos[: tree.n] - point, axis=1) <= self.config.connect_radius)
         near = np.union1d(near, [nearest])
         edges, _ = tree.edge_costs(self.model, near, point)
-        choice = _cheapest_free(self.grid, tree.pos[near], point, tree.cost[near] + edges)
+        choice = _cheapest_free(self.collision, tree.pos[near], point, tree.cost[near] + edges)
         if choice < 0:
             return -1, False
         parent = int(near[choice])
         if parent != nearest:  # continue straight from the chosen parent when nearly aligned
             straight = self.steer(parent, point)
             if (straight is not None and math.isfinite(float(self.goal_distance_at(straight)))
-                    and segments_free(self.grid, tree.pos[[parent]], straight)[0]):
+                    and self.collision.segments_free(tree.pos[[parent]], straight)[0]):
                 point = straight
         point = self.truncate_at_goal(parent, point)
         (edge,), (heading,) = tree.edge_costs(self.model, np.array([parent]), point)
         node = tree.add(parent, point, float(heading), float(tree.cost[parent] + edge))
-        _rewire(tree, self.model, self.grid, near, node)
+        _rewire(tree, self.model, self.collision, near, node)
         return node, bool(self.goal_distance_at(point) < self.config.success_distance)
 
 
