@@ -36,7 +36,8 @@ def test_labels_follow_each_variants_action_space():
     dc = to_model_space(a, variant("wpn-dc"))
     assert dc.frame == 1 and dc.r == pytest.approx(2.75) and dc.offset == pytest.approx(10 * DEG)
     dd = to_model_space(WaypointAction.from_polar(1.1, 37 * DEG), variant("wpn-dd"))
-    assert dd.r == pytest.approx(1.25) and dd.offset == pytest.approx(5 * DEG)
+    assert dd.r == pytest.approx(0.75) and dd.offset == pytest.approx(5 * DEG)  # never beyond the point
+    assert to_model_space(WaypointAction.from_polar(0.1, 0.0), variant("wpn-dd")).r == pytest.approx(0.25)
     d_ = to_model_space(a, variant("wpn-d-"))
     assert d_.offset == 0.0 and d_.theta == pytest.approx(30 * DEG)
     hpn = to_model_space(a, variant("hpn--"))
@@ -111,7 +112,7 @@ def test_expert_labels_executed_reach_every_goal(tiny_data, tmp_path, name):
         policy = ILTrainer(cfg, progress=False).policy
         collect_round(cfg, envs, policy, 0, tmp_path / name / split, torch.device("cpu"), results.append)
         assert len(results) == len(envs[0].episodes)
-        assert [r.episode_id for r in results if r.success < 1.0] == []
+        assert [(r.episode_id, r.steps, round(r.distance_to_goal, 2)) for r in results if r.success < 1.0] == []
 
 
 def test_expert_labels_reach_goal_wpn_dc_val_unseen(tiny_data, tmp_path):

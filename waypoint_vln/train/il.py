@@ -2,7 +2,9 @@
 
 Labels: at every visited state the expert's next waypoint (`agents.expert.WaypointExpert`, its
 distance range set to the model's), expressed in the model's action space (`to_model_space`):
-discrete heads take the nearest bin, `none` offsets become 0, HPN distances the fixed 0.25 m step.
+discrete offsets take the nearest bin, discrete distances the largest bin not beyond the expert's
+point (`floor_bin`), `none` offsets become 0, HPN distances the fixed 0.25 m step; a quantised
+waypoint whose straight segment is blocked is replaced by the nearest clear one (`to_model_space`).
 
 Collection round k executes the expert's label with probability beta_k = il.beta * il.beta_decay**k
 and the policy's sampled action otherwise (teacher forcing: beta = 1, one round). Every episode is
@@ -30,11 +32,12 @@ import torch
 from waypoint_vln import seeding
 from waypoint_vln.config import ConfigError, to_dict, to_yaml
 from waypoint_vln.data.episodes import load_split
-from waypoint_vln.env.actions import WaypointAction
+from waypoint_vln.env.actions import FRAME_SPACING_RAD, WaypointAction, wrap_angle
 from waypoint_vln.env.base import ANGLE_FEATURES
 from waypoint_vln.fileio import DataFileError, atomic_write_bytes, atomic_write_text
 from waypoint_vln.models.distributions import WaypointActionBatch, WaypointDistribution
 from waypoint_vln.models.wpn import ModelConfig
+from waypoint_vln.sim.agent import forward_vector
 from waypoint_vln.train.builders import (
     build_policy,
     embedding_rows,
@@ -59,21 +62,59 @@ from waypoint_vln.train.signals import StopRequest
 SHARD_FORMAT = "waypoint-vln-il-episode-1"
 
 
-def to_model_space(action: WaypointAction, model: ModelConfig) -> WaypointAction:
-    """The expert's waypoint as the model can express it (see the module docstring)."""
+def to_model_space(action: WaypointAction, model: ModelConfig,
+                   is_clear: Callable[[float, float], bool] | None = None) -> WaypointAction:
+    """The expert's waypoint as the model can express it (see the module docstring).
+
+    With `is_clear(theta, r)` (straight segment to the waypoint walkable), a quantised waypoint
+    that would run into an obstacle is replaced by the nearest clear one: headings within 45 deg of
+    the expert's (nearest first), then shorter distance bins; the plain quantisation if none is clear.
+    """
     if action.stop:
         return action
-    distance_bins = {"discrete": model.distance_values, "none": [model.fixed_distance]}.get(model.distance)
-    offset_bins = {"discrete": model.offset_values, "none": [0.0]}.get(model.offset)
-    snapped = action.snapped(distance_bins, offset_bins)
-    frame, offset = snapped.decomposed()
-    r = snapped.r
-    if model.distance == "continuous":
-        r = min(max(r, model.min_distance), model.max_distance)
+    frame, offset = action.decomposed()
     if model.offset == "continuous":
         limit = math.radians(model.max_offset_deg)
-        offset = min(max(offset, -limit), limit)
-    return WaypointAction.from_frame(frame, offset, r)
+        headings = [(frame, min(max(offset, -limit), limit))]
+    else:
+        bins = model.offset_values if model.offset == "discrete" else [0.0]
+        options = [((f + 12) % 12, b) for f in (frame - 1, frame, frame + 1) for b in bins]
+        options.sort(key=lambda fb: abs(wrap_angle((fb[0] - frame) * FRAME_SPACING_RAD + fb[1] - offset)))
+        headings = [fb for fb in options
+                    if abs(wrap_angle((fb[0] - frame) * FRAME_SPACING_RAD + fb[1] - offset)) <= math.radians(45)]
+    if model.distance == "continuous":
+        distances = [min(max(action.r, model.min_distance), model.max_distance)]
+    elif model.distance == "discrete":
+        top = floor_bin(action.r, model.distance_values)
+        distances = sorted((b for b in model.distance_values if b <= top), reverse=True)
+    else:
+        distances = [model.fixed_distance]
+    if is_clear is not None:
+        for f, o in headings:
+            theta = wrap_angle(f * FRAME_SPACING_RAD + o)
+            for r in distances:
+                if is_clear(theta, r):
+                    return WaypointAction.from_frame(f, o, r)
+    return WaypointAction.from_frame(headings[0][0], headings[0][1], distances[0])
+
+
+def clear_path_check(sim) -> Callable[[float, float], bool]:
+    """is_clear(theta, r): the straight segment from the agent to that waypoint is walkable."""
+    position = np.asarray(sim.state.position, dtype=np.float64)
+    heading = float(sim.state.heading)
+
+    def is_clear(theta: float, r: float) -> bool:
+        target = position + r * np.asarray(forward_vector(heading + theta))
+        return bool(sim.grid.segment_is_walkable(position, target))
+
+    return is_clear
+
+
+def floor_bin(value: float, bins: list[float]) -> float:
+    """The largest bin <= value (the smallest bin when value is below all): a discrete waypoint
+    never overshoots the expert's line-of-sight point (nearest-bin rounding up can hit walls)."""
+    below = [b for b in bins if b <= value + 1e-9]
+    return max(below) if below else min(bins)
 
 
 def label_batch(labels: list[WaypointAction]) -> WaypointActionBatch:
@@ -208,7 +249,7 @@ def collect_round(cfg: ExperimentConfig, envs: list, policy, round_index: int, d
     instructions: dict[str, np.ndarray] = {}
 
     def decide(i: int, env, obs: dict, proposal: WaypointAction | None):
-        label = to_model_space(expert.next_waypoint(env.sim, env.goal), cfg.model)
+        label = to_model_space(expert.next_waypoint(env.sim, env.goal), cfg.model, clear_path_check(env.sim))
         instructions[str(env.episode.episode_id)] = obs["instruction"]
         use_expert = proposal is None or coins.random() < beta
         return (label if use_expert else proposal), (_compact(obs), label)
@@ -406,7 +447,8 @@ class ILTrainer:
             self.save()
             self.logger.close()
             return latest
-        if self.best["epoch"] != self.counters["epochs"]:
+        interval = self.cfg.train.eval_interval
+        if not (interval > 0 and self.counters["epochs"] % interval == 0):
             self._evaluate_and_keep_best()
         self.save()
         self.logger.close()
