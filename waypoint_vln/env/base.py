@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -138,8 +138,6 @@ class NavEnvBase:
                         f"{self.config.rgb_size}/{self.config.depth_size}; build both with the same sizes"
                     )
             else:
-                from dataclasses import replace
-
                 from waypoint_vln.sim.simulator import SimConfig, Simulator
 
                 path = self._scenes_dir / scene_id
