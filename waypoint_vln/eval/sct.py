@@ -230,14 +230,14 @@ class _Planner:
     """One RRT* run: sampling, steering, choose-parent, goal-region truncation and rewiring."""
 
     def __init__(self, grid, goal_distance: np.ndarray, start_xz: np.ndarray, start_heading: float,
-                 model: MotionModel, config: RRTStarConfig):
+                 model: MotionModel, config: RRTStarConfig, seed_points: np.ndarray):
         self.grid, self.model, self.config = grid, model, config
         self.collision = CollisionMap(grid, goal_distance)
         reachable = grid.walkable & np.isfinite(goal_distance)
         self.sample_cells = np.argwhere(reachable)
         self.goal_cells = np.argwhere(reachable & (goal_distance < config.success_distance))
         self.rng = np.random.default_rng(config.seed)
-        self.tree = _Tree(config.iterations + 1, start_xz, start_heading)
+        self.tree = _Tree(config.iterations + 1 + len(seed_points), start_xz, start_heading)
         self.snap = math.radians(config.snap_deg)
         self.goal_distance_at = self.collision.goal_distance_at
 
@@ -271,6 +271,20 @@ class _Planner:
         along = start + np.linspace(0.0, 1.0, count)[:, None] * (point - start)
         inside = np.flatnonzero(self.goal_distance_at(along) < self.config.success_distance)
         return along[inside[0]] if len(inside) else point
+
+    def add_chain(self, points: np.ndarray) -> list[int]:
+        """Grow a chain of nodes from the root through `points` (x-z, start excluded), stopping at
+        the first blocked piece or on entering the goal region; returns the goal nodes added."""
+        tree, parent = self.tree, 0
+        for point in points:
+            if not self.collision.segments_free(tree.pos[[parent]], point)[0]:
+                return []
+            point = self.truncate_at_goal(parent, point)
+            (edge,), (heading,) = tree.edge_costs(self.model, np.array([parent]), point)
+            parent = tree.add(parent, point, float(heading), float(tree.cost[parent] + edge))
+            if self.goal_distance_at(point) < self.config.success_distance:
+                return [parent]
+        return []
 
     def extend(self, target: np.ndarray) -> tuple[int, bool]:
         """One RRT* iteration toward `target`; returns (new node or -1, whether it is in the goal)."""
@@ -306,15 +320,21 @@ def plan_minimal_time(
     start_heading: float,
     model: MotionModel,
     config: RRTStarConfig = RRTStarConfig(),
+    seed_path: np.ndarray | None = None,
 ) -> PlanResult:
     """RRT* minimal execution time from `start` (world [x, y, z]) facing `start_heading` (rad).
 
     grid: the scene's `WalkableGrid` (collision map); goal_distance: float[rows, cols] geodesic
     metres to the goal (`GeodesicOracle.distance_field`, inf unreachable), which also defines the
     sampling area (finite walkable cells) and the goal region (< success_distance).
+    seed_path: optional float[N, 3] polyline from the start toward the goal (e.g. the geodesic
+    shortest path); it is split into pieces of at most max_edge and added to the tree first, so T
+    starts at (at most) the time of following it and RRT* improves on it.
     """
     config.validate()
-    planner = _Planner(grid, goal_distance, np.asarray(start, dtype=np.float64)[[0, 2]], float(start_heading), model, config)
+    start_xz = np.asarray(start, dtype=np.float64)[[0, 2]]
+    seed_points = _split_polyline(start_xz, np.zeros((0, 2)) if seed_path is None else np.asarray(seed_path, dtype=np.float64)[:, [0, 2]], config.max_edge)
+    planner = _Planner(grid, goal_distance, start_xz, float(start_heading), model, config, seed_points)
     tree = planner.tree
     curve = np.full(config.iterations, np.inf)
     best_node, best_time, goal_nodes = -1, math.inf, []
@@ -322,6 +342,7 @@ def plan_minimal_time(
         best_node, best_time = 0, 0.0
         curve[:] = 0.0
     elif len(planner.goal_cells):
+        goal_nodes = planner.add_chain(seed_points)
         for it in range(config.iterations):
             node, in_goal = planner.extend(planner.sample())
             if in_goal:
@@ -337,6 +358,20 @@ def plan_minimal_time(
         rows, cols = grid.world_to_cell(path)
         path[:, 1] = grid.floor_y[rows, cols]
     return PlanResult(best_time, path, curve, tree.n)
+
+
+def _split_polyline(start: np.ndarray, points: np.ndarray, max_piece: float) -> np.ndarray:
+    """Vertices (x-z, start excluded) of the polyline start -> points with every piece at most
+    `max_piece` metres (long segments split evenly, so the extra vertices need no turn)."""
+    out, previous = [], start
+    for point in points:
+        length = float(np.linalg.norm(point - previous))
+        if length <= 1e-6:
+            continue
+        pieces = int(math.ceil(length / max_piece))
+        out.extend(previous + (point - previous) * (k / pieces) for k in range(1, pieces + 1))
+        previous = point
+    return np.array(out, dtype=np.float64).reshape(-1, 2)
 
 
 def sct(success: float, eet_s: float, minimal_time_s: float) -> float:
@@ -357,7 +392,8 @@ def _episode_start_goal(sim, episode) -> tuple[np.ndarray, np.ndarray]:
 def plan_episode(sim, episode, model: MotionModel, config: RRTStarConfig = RRTStarConfig()) -> PlanResult:
     """RRT* for one episode on its simulator `sim` (start snapped onto the walkable grid)."""
     start, goal = _episode_start_goal(sim, episode)
-    return plan_minimal_time(sim.grid, sim.geodesic.distance_field(goal), start, episode.start_heading, model, config)
+    return plan_minimal_time(sim.grid, sim.geodesic.distance_field(goal), start, episode.start_heading, model, config,
+                             seed_path=sim.geodesic.shortest_path(start, goal))
 
 
 def _cache_key(episode, start: np.ndarray, goal: np.ndarray, model: MotionModel, config: RRTStarConfig) -> dict:

@@ -1,0 +1,96 @@
+"""The evaluator on a generated one-scene split: oracle bounds, 1 vs 2 workers, run-dir files."""
+
+import pytest
+
+from waypoint_vln.data.episodes import load_split
+from waypoint_vln.eval.evaluator import (
+    EvalConfig,
+    builtin_agent,
+    compare_runs,
+    evaluate,
+    read_records,
+)
+from waypoint_vln.fileio import read_json
+
+FAST = dict(rrt_iterations=400)
+
+
+def run(agent, data, out, workers=1, max_episodes=None, cache=None, **config):
+    factory, navigator = builtin_agent(agent)
+    split = load_split(data, "val_unseen")
+    summary = evaluate(factory, split, out, EvalConfig(navigator=navigator, **{**FAST, **config}), workers=workers,
+                       max_episodes=max_episodes, sct_cache=cache, progress=False, description=agent)
+    return split, summary
+
+
+@pytest.fixture(scope="module")
+def oracle_cn_run(mini_data, tmp_path_factory):
+    out = tmp_path_factory.mktemp("oracle_cn")
+    split, summary = run("oracle-cn", mini_data, out, workers=1, cache=out.parent / "sct_cache")
+    return split, summary, out
+
+
+def test_oracle_cn_succeeds_and_bounds_hold(oracle_cn_run):
+    split, summary, out = oracle_cn_run
+    records = read_records(out)
+    assert summary["success"] == 1.0 and summary["num_episodes"] == len(split.episodes)
+    for r in records:
+        m = r["metrics"]
+        assert m["success"] == 1.0 and m["distance_to_goal"] < 3.0
+        assert m["spl"] <= m["success"] and m["oracle_success"] >= m["success"]
+        assert 0.0 < m["ndtw"] <= 1.0 and m["sdtw"] == m["ndtw"]
+        assert m["minimal_time"] < m["eet"]  # RRT* beats the oracle's own execution time
+        assert 0.0 < m["sct"] < 1.0
+        assert len(r["waypoints"]) >= 1 and r["actions"] == [] and r["stopped"]
+
+
+def test_every_episode_exactly_once_and_files(oracle_cn_run):
+    split, summary, out = oracle_cn_run
+    ids = [e.episode_id for e in split.episodes]
+    assert [r["episode_id"] for r in read_records(out)] == ids
+    predictions = read_json(out / "predictions.json")
+    assert sorted(predictions, key=int) == [str(i) for i in ids]
+    first = split.episodes[0]
+    steps = predictions[str(first.episode_id)]
+    assert steps[0]["position"] == pytest.approx(first.start_position, abs=0.06) and steps[0]["stop"] is False
+    assert steps[-1]["stop"] is True and sum(s["stop"] for s in steps) == 1
+    assert set(read_json(out / "summary.json")) >= {"success", "spl", "ndtw", "eet", "sct", "num_episodes"}
+    assert "| SR | % | 100.0 |" in (out / "summary.md").read_text()
+
+
+def test_one_and_two_workers_give_identical_files(mini_data, oracle_cn_run, tmp_path):
+    _, _, first = oracle_cn_run
+    run("oracle-cn", mini_data, tmp_path, workers=2, cache=first.parent / "sct_cache")
+    assert (tmp_path / "episodes.jsonl").read_bytes() == (first / "episodes.jsonl").read_bytes()
+    assert (tmp_path / "predictions.json").read_bytes() == (first / "predictions.json").read_bytes()
+
+
+def test_lowlevel_oracle_and_baselines(mini_data, oracle_cn_run, tmp_path):
+    _, cn_summary, cn_out = oracle_cn_run
+    _, low = run("oracle-lowlevel", mini_data, tmp_path / "low", max_episodes=2, compute_sct=False)
+    records = read_records(tmp_path / "low")
+    assert low["success"] == 1.0 and low["sct"] is None
+    for r in records:
+        assert r["actions"] and set(r["actions"]) <= {1, 2, 3}
+        rotations = [c for c in r["commands"] if c["kind"] == "rotate"]
+        # consecutive same-direction turns are merged, so there are fewer rotations than turn actions
+        assert len(rotations) <= sum(a in (2, 3) for a in r["actions"])
+    _, forward = run("forward", mini_data, tmp_path / "fwd", max_episodes=3, compute_sct=False)
+    assert forward["path_length"] <= 9.25 + 1e-6
+    _, random_a = run("random", mini_data, tmp_path / "ra", max_episodes=3, compute_sct=False)
+    _, random_b = run("random", mini_data, tmp_path / "rb", max_episodes=3, compute_sct=False, dtw_method="fastdtw")
+    a, b = read_records(tmp_path / "ra"), read_records(tmp_path / "rb")
+    assert [r["positions"] for r in a] == [r["positions"] for r in b]  # deterministic per episode
+    assert all(rb["metrics"]["ndtw"] <= ra["metrics"]["ndtw"] + 1e-12 for ra, rb in zip(a, b, strict=True))
+    table = compare_runs([cn_out, tmp_path / "low", tmp_path / "fwd"])
+    assert table.splitlines()[0] == f"| metric | unit | {cn_out.name} | low | fwd |"
+    assert table.count("| SR |") == 1
+
+
+def test_bad_inputs_are_explained(mini_data, tmp_path):
+    with pytest.raises(ValueError, match="unknown agent"):
+        builtin_agent("teleport")
+    with pytest.raises(ValueError, match="dtw_method"):
+        run("forward", mini_data, tmp_path, dtw_method="approx")
+    with pytest.raises(FileNotFoundError, match="summary.json"):
+        compare_runs([tmp_path / "nothing"])
