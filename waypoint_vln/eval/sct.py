@@ -93,39 +93,35 @@ class CollisionMap:
         reachable = np.where(grid.walkable, goal_distance, np.inf)
         self.goal_distance = np.pad(reachable.astype(np.float64), 1, constant_values=np.inf)
 
-    def _flat_cells(self, xz: np.ndarray, clip: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Padded (rows, cols) of points [..., 2] (`WalkableGrid.world_to_cell` rounding);
-        with `clip`, points off the grid map to the blocked border."""
-        cols = np.floor((xz[..., 0] - self.origin[0]) * (1.0 / self.cell) + 1.5).astype(np.int64)
-        rows = np.floor((xz[..., 1] - self.origin[1]) * (1.0 / self.cell) + 1.5).astype(np.int64)
-        if clip:
-            return np.clip(rows, 0, self.shape[0] + 1), np.clip(cols, 0, self.shape[1] + 1)
-        return rows, cols
-
     def goal_distance_at(self, xz: np.ndarray) -> np.ndarray:
-        """Geodesic metres to the goal at points [..., 2] (inf off the reachable area)."""
-        rows, cols = self._flat_cells(np.asarray(xz, dtype=np.float64), clip=True)
-        return self.goal_distance[rows, cols]
+        """Geodesic metres to the goal at points [..., 2] (inf off the reachable area); cells as
+        `WalkableGrid.world_to_cell` rounds them, points off the grid on the blocked border."""
+        xz = np.asarray(xz, dtype=np.float64)
+        cols = np.floor((xz[..., 0] - self.origin[0]) / self.cell + 0.5).astype(np.int64) + 1
+        rows = np.floor((xz[..., 1] - self.origin[1]) / self.cell + 0.5).astype(np.int64) + 1
+        return self.goal_distance[np.clip(rows, 0, self.shape[0] + 1), np.clip(cols, 0, self.shape[1] + 1)]
 
-    def _sample_cells(self, starts: np.ndarray, end: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
-        """Padded cells of points at most `spacing` apart along each segment (both ends), [K, n].
-        Segments between points on the grid stay inside its bounding box: no clipping needed."""
-        lengths = np.linalg.norm(starts - end, axis=1)
-        counts = np.ceil(lengths / spacing).astype(np.int64) + 1
-        steps = np.arange(int(counts.max(initial=1)), dtype=np.float64)
-        t = np.minimum(steps[None, :] / np.maximum(counts - 1, 1)[:, None], 1.0)
-        scale = 1.0 / self.cell
-        a = (starts - self.origin) * scale + 1.5  # padded cell coordinates (+0.5 rounding, +1 pad)
-        b = (end - self.origin) * scale + 1.5
-        cols = np.floor(a[:, :1] + t * (b[0] - a[:, :1])).astype(np.int64)
-        rows = np.floor(a[:, 1:] + t * (b[1] - a[:, 1:])).astype(np.int64)
+    def _sample_cells(self, starts: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Padded cells [K, n] of the points `WalkableGrid.segment_is_walkable` samples on each
+        segment starts[k] -> end, with the same floating-point operations (so points exactly on
+        cell borders round the same way); shorter segments repeat their end point. Segments
+        between points on the grid stay inside its bounding box: no clipping needed."""
+        lengths = np.hypot(end[0] - starts[:, 0], end[1] - starts[:, 1])
+        counts = np.ceil(lengths / (self.cell / 4)).astype(np.int64) + 1
+        steps = np.arange(int(counts.max(initial=1)), dtype=np.float64)[None, :]
+        last = (counts - 1)[:, None]
+        t = np.where(steps >= last, 1.0, steps * (1.0 / np.maximum(last, 1)))  # np.linspace(0, 1, count)
+        x = starts[:, :1] + t * (end[0] - starts[:, :1])
+        z = starts[:, 1:] + t * (end[1] - starts[:, 1:])
+        cols = np.floor((x - self.origin[0]) / self.cell + 0.5).astype(np.int64) + 1
+        rows = np.floor((z - self.origin[1]) / self.cell + 0.5).astype(np.int64) + 1
         return rows, cols
 
     def segments_free(self, starts: np.ndarray, end: np.ndarray) -> np.ndarray:
         """bool[K]: `segment_is_walkable` of each segment starts[k] -> end (x-z points on the
         grid), vectorised: every cell / 4 along the segment (both ends), no squeezing between
         blocked cells that touch only at a corner."""
-        rows, cols = self._sample_cells(starts, end, self.cell / 4)
+        rows, cols = self._sample_cells(starts, end)
         width = self.walkable.shape[1]
         flat = self.walkable.ravel()
         index = rows * width + cols
@@ -230,14 +226,14 @@ class _Planner:
     """One RRT* run: sampling, steering, choose-parent, goal-region truncation and rewiring."""
 
     def __init__(self, grid, goal_distance: np.ndarray, start_xz: np.ndarray, start_heading: float,
-                 model: MotionModel, config: RRTStarConfig, seed_points: np.ndarray):
+                 model: MotionModel, config: RRTStarConfig, seed_capacity: int = 0):
         self.grid, self.model, self.config = grid, model, config
         self.collision = CollisionMap(grid, goal_distance)
         reachable = grid.walkable & np.isfinite(goal_distance)
         self.sample_cells = np.argwhere(reachable)
         self.goal_cells = np.argwhere(reachable & (goal_distance < config.success_distance))
         self.rng = np.random.default_rng(config.seed)
-        self.tree = _Tree(config.iterations + 1 + len(seed_points), start_xz, start_heading)
+        self.tree = _Tree(config.iterations + 1 + seed_capacity, start_xz, start_heading)
         self.snap = math.radians(config.snap_deg)
         self.goal_distance_at = self.collision.goal_distance_at
 
@@ -272,18 +268,26 @@ class _Planner:
         inside = np.flatnonzero(self.goal_distance_at(along) < self.config.success_distance)
         return along[inside[0]] if len(inside) else point
 
-    def add_chain(self, points: np.ndarray) -> list[int]:
-        """Grow a chain of nodes from the root through `points` (x-z, start excluded), stopping at
-        the first blocked piece or on entering the goal region; returns the goal nodes added."""
-        tree, parent = self.tree, 0
-        for point in points:
-            if not self.collision.segments_free(tree.pos[[parent]], point)[0]:
+    def add_chain(self, polyline: np.ndarray) -> list[int]:
+        """Grow a chain of nodes from the root along `polyline` (x-z vertices toward the goal):
+        from each chain node to the farthest vertex in line of sight (which also repairs corner
+        cuts of the polyline), in pieces of at most max_edge, until the goal region is entered or
+        no vertex ahead is visible. Returns the goal node added ([] if none)."""
+        tree, parent, i = self.tree, 0, -1
+        while i + 1 < len(polyline):
+            ahead = polyline[i + 1:]
+            visible = np.flatnonzero(self.collision.segments_free(ahead, tree.pos[parent]))
+            if not len(visible):
                 return []
-            point = self.truncate_at_goal(parent, point)
-            (edge,), (heading,) = tree.edge_costs(self.model, np.array([parent]), point)
-            parent = tree.add(parent, point, float(heading), float(tree.cost[parent] + edge))
-            if self.goal_distance_at(point) < self.config.success_distance:
-                return [parent]
+            i += int(visible[-1]) + 1
+            if np.linalg.norm(polyline[i] - tree.pos[parent]) <= 1e-6:
+                continue
+            for point in _split_segment(tree.pos[parent], polyline[i], self.config.max_edge):
+                point = self.truncate_at_goal(parent, point)
+                (edge,), (heading,) = tree.edge_costs(self.model, np.array([parent]), point)
+                parent = tree.add(parent, point, float(heading), float(tree.cost[parent] + edge))
+                if self.goal_distance_at(point) < self.config.success_distance:
+                    return [parent]
         return []
 
     def extend(self, target: np.ndarray) -> tuple[int, bool]:
@@ -328,13 +332,14 @@ def plan_minimal_time(
     metres to the goal (`GeodesicOracle.distance_field`, inf unreachable), which also defines the
     sampling area (finite walkable cells) and the goal region (< success_distance).
     seed_path: optional float[N, 3] polyline from the start toward the goal (e.g. the geodesic
-    shortest path); it is split into pieces of at most max_edge and added to the tree first, so T
+    shortest path); a line-of-sight chain along it is added to the tree first (`add_chain`), so T
     starts at (at most) the time of following it and RRT* improves on it.
     """
     config.validate()
     start_xz = np.asarray(start, dtype=np.float64)[[0, 2]]
-    seed_points = _split_polyline(start_xz, np.zeros((0, 2)) if seed_path is None else np.asarray(seed_path, dtype=np.float64)[:, [0, 2]], config.max_edge)
-    planner = _Planner(grid, goal_distance, start_xz, float(start_heading), model, config, seed_points)
+    seed = np.zeros((0, 2)) if seed_path is None else np.asarray(seed_path, dtype=np.float64).reshape(-1, 3)[:, [0, 2]]
+    capacity = int(np.ceil(np.linalg.norm(np.diff(np.vstack([start_xz, seed]), axis=0), axis=1) / config.max_edge).sum()) + len(seed)
+    planner = _Planner(grid, goal_distance, start_xz, float(start_heading), model, config, capacity)
     tree = planner.tree
     curve = np.full(config.iterations, np.inf)
     best_node, best_time, goal_nodes = -1, math.inf, []
@@ -342,7 +347,7 @@ def plan_minimal_time(
         best_node, best_time = 0, 0.0
         curve[:] = 0.0
     elif len(planner.goal_cells):
-        goal_nodes = planner.add_chain(seed_points)
+        goal_nodes = planner.add_chain(seed)
         for it in range(config.iterations):
             node, in_goal = planner.extend(planner.sample())
             if in_goal:
@@ -360,18 +365,11 @@ def plan_minimal_time(
     return PlanResult(best_time, path, curve, tree.n)
 
 
-def _split_polyline(start: np.ndarray, points: np.ndarray, max_piece: float) -> np.ndarray:
-    """Vertices (x-z, start excluded) of the polyline start -> points with every piece at most
-    `max_piece` metres (long segments split evenly, so the extra vertices need no turn)."""
-    out, previous = [], start
-    for point in points:
-        length = float(np.linalg.norm(point - previous))
-        if length <= 1e-6:
-            continue
-        pieces = int(math.ceil(length / max_piece))
-        out.extend(previous + (point - previous) * (k / pieces) for k in range(1, pieces + 1))
-        previous = point
-    return np.array(out, dtype=np.float64).reshape(-1, 2)
+def _split_segment(a: np.ndarray, b: np.ndarray, max_piece: float) -> list[np.ndarray]:
+    """Points after `a` splitting the segment a -> b evenly into pieces of at most `max_piece` m
+    (collinear pieces, so the extra vertices need no turn)."""
+    pieces = max(1, int(math.ceil(float(np.linalg.norm(b - a)) / max_piece)))
+    return [a + (b - a) * (k / pieces) for k in range(1, pieces + 1)]
 
 
 def sct(success: float, eet_s: float, minimal_time_s: float) -> float:
