@@ -70,9 +70,10 @@ HABITAT_KEYS = {
 
 
 def test_compact_encoder_shapes():
-    rgb = CompactEncoder("rgb", [8, 16, 32])(torch.randint(0, 256, (5, 48, 48, 3), dtype=torch.uint8))
-    depth = CompactEncoder("depth", [8, 16, 32])(torch.rand(5, 48, 48, 1))
+    rgb = CompactEncoder("rgb", [16, 32])(torch.randint(0, 256, (5, 48, 48, 3), dtype=torch.uint8))
+    depth = CompactEncoder("depth", [16, 32])(torch.rand(5, 48, 48, 1))
     assert rgb.shape == (5, 32, 6, 6) and depth.shape == (5, 32, 6, 6)
+    assert CompactEncoder("rgb", [4, 8, 16], patch=2)(torch.zeros(1, 32, 32, 3, dtype=torch.uint8)).shape == (1, 16, 4, 4)
     with pytest.raises(ValueError, match=r"\[B, H, W, 1\]"):
         CompactEncoder("depth", [8])(torch.rand(5, 48, 48, 3))
 

@@ -11,7 +11,7 @@ from waypoint_vln.models.attention import scaled_dot_attention
 from waypoint_vln.models.variants import VARIANTS, variant
 from waypoint_vln.models.wpn import ModelConfig, ModelConfigError, WaypointPolicy
 
-SMALL = dict(rgb_size=16, depth_size=16, compact_channels=[4, 8], hidden_size=32, instruction_hidden_size=16,
+SMALL = dict(rgb_size=16, depth_size=16, compact_channels=[4, 8], compact_patch=2, hidden_size=32, instruction_hidden_size=16,
              attention_size=16, rgb_feature_size=16, depth_feature_size=8, summary_size=16, context_size=16)
 OFFSET_BINS = [math.radians(d) for d in range(-15, 16, 5)]
 DISTANCE_BINS = [0.25, 0.75, 1.25, 1.75, 2.25, 2.75]

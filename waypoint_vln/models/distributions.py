@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import torch
 from torch import Tensor
@@ -80,14 +81,17 @@ def _ndtri_exp(y: Tensor) -> Tensor:
     mid = ~(upper | deep)
     x_upper = -torch.special.ndtri(-torch.expm1(torch.where(upper, y, torch.full_like(y, -1.0))))
     x_mid = torch.special.ndtri(torch.exp(torch.where(mid, y, torch.full_like(y, -1.0))))
-    y_deep = torch.where(deep, y, torch.full_like(y, -700.0))
-    t = torch.sqrt(-2.0 * y_deep)
-    for _ in range(3):  # t^2 = -2y - 2 log t - log(2 pi), from log Phi(-t) ~ -t^2/2 - log t - log sqrt(2 pi)
-        t = torch.sqrt(-2.0 * y_deep - 2.0 * torch.log(t) - 2.0 * _HALF_LOG_2PI)
-    x_deep = -t
-    for _ in range(3):  # Newton on log_ndtr(x) - y; d/dx log_ndtr = pdf / cdf
-        log_cdf = torch.special.log_ndtr(x_deep)
-        x_deep = x_deep - (log_cdf - y_deep) / torch.exp(_log_normal_pdf(x_deep) - log_cdf)
+    if bool(deep.any()):  # rare (|x| > ~34): skip the iterations otherwise
+        y_deep = torch.where(deep, y, torch.full_like(y, -700.0))
+        t = torch.sqrt(-2.0 * y_deep)
+        for _ in range(3):  # t^2 = -2y - 2 log t - log(2 pi), from log Phi(-t) ~ -t^2/2 - log t - log sqrt(2 pi)
+            t = torch.sqrt(-2.0 * y_deep - 2.0 * torch.log(t) - 2.0 * _HALF_LOG_2PI)
+        x_deep = -t
+        for _ in range(3):  # Newton on log_ndtr(x) - y; d/dx log_ndtr = pdf / cdf
+            log_cdf = torch.special.log_ndtr(x_deep)
+            x_deep = x_deep - (log_cdf - y_deep) / torch.exp(_log_normal_pdf(x_deep) - log_cdf)
+    else:
+        x_deep = torch.zeros_like(y)
     return torch.where(upper, x_upper, torch.where(deep, x_deep, x_mid))
 
 
@@ -113,22 +117,63 @@ class TruncatedNormal:
             *(torch.as_tensor(t, dtype=self.dtype, device=loc.device) for t in (loc, scale, low, high))
         )
         self.loc, self.scale, self.low, self.high = loc, scale, low, high
-        self._loc, self._scale = loc.double(), scale.double()
-        self._low, self._high = low.double(), high.double()
-        if not bool(torch.all(self._scale > 0)):
+        if not bool(torch.all(scale > 0)):
             raise ValueError("TruncatedNormal: scale must be > 0 everywhere")
-        if not bool(torch.all(torch.isfinite(self._low) & torch.isfinite(self._high) & (self._low < self._high))):
+        if not bool(torch.all(torch.isfinite(low) & torch.isfinite(high) & (low < high))):
             raise ValueError("TruncatedNormal: bounds must be finite with low < high")
-        a = (self._low - self._loc) / self._scale
-        b = (self._high - self._loc) / self._scale
-        self._alpha, self._beta = a, b
-        self._log_z = _log_gauss_mass(a, b)
-        # Far-tail regime: exponential with rate `_rate` from the nearer bound into the interval.
-        self._far = (a > FAR_TAIL) | (b < -FAR_TAIL)
-        self._right = a > 0  # the nearer bound is `low` (mass piles up just above it)
-        self._rate = torch.where(self._far, torch.where(self._right, a, -b), torch.ones_like(a))
-        self._width = torch.where(self._far, b - a, torch.ones_like(a))
-        self._log_mass_exp = _log1mexp(-self._rate * self._width)  # log(1 - exp(-rate w))
+
+    # Derived float64 quantities, computed on first use (a sample or a log-prob needs only some).
+    @cached_property
+    def _loc(self) -> Tensor:
+        return self.loc.double()
+
+    @cached_property
+    def _scale(self) -> Tensor:
+        return self.scale.double()
+
+    @cached_property
+    def _low(self) -> Tensor:
+        return self.low.double()
+
+    @cached_property
+    def _high(self) -> Tensor:
+        return self.high.double()
+
+    @cached_property
+    def _alpha(self) -> Tensor:
+        return (self._low - self._loc) / self._scale
+
+    @cached_property
+    def _beta(self) -> Tensor:
+        return (self._high - self._loc) / self._scale
+
+    @cached_property
+    def _log_z(self) -> Tensor:
+        return _log_gauss_mass(self._alpha, self._beta)
+
+    @cached_property
+    def _far(self) -> Tensor:
+        """Far-tail regime: an exponential with rate `_rate` from the nearer bound inwards."""
+        return (self._alpha > FAR_TAIL) | (self._beta < -FAR_TAIL)
+
+    @cached_property
+    def _right(self) -> Tensor:
+        """The nearer bound is `low` (mass piles up just above it)."""
+        return self._alpha > 0
+
+    @cached_property
+    def _rate(self) -> Tensor:
+        a, b = self._alpha, self._beta
+        return torch.where(self._far, torch.where(self._right, a, -b), torch.ones_like(a))
+
+    @cached_property
+    def _width(self) -> Tensor:
+        return torch.where(self._far, self._beta - self._alpha, torch.ones_like(self._alpha))
+
+    @cached_property
+    def _log_mass_exp(self) -> Tensor:
+        """log(1 - exp(-rate w))."""
+        return _log1mexp(-self._rate * self._width)
 
     @property
     def batch_shape(self) -> torch.Size:

@@ -4,7 +4,7 @@ Every encoder takes a batch of frames channels-last, as the env emits them (RGB 
 [B, H, W, 3]; depth float [B, H, W, 1] in [0, 1]), and returns float maps [B, C, h, w];
 `out_channels` is C.
 
-- `CompactEncoder`: a small conv stack (3x3, stride 2, ReLU per layer) for CPU training.
+- `CompactEncoder`: a small conv stack (a patchify conv, then 3x3 stride-2 convs) for CPU training.
 - `ResNet18Encoder`: torchvision's ResNet-18 up to layer4 (512 x 7 x 7 at 224 px), parameter
   names identical to torchvision's `resnet18` so its ImageNet state dict loads (fc.* ignored).
 - `DDPPODepthEncoder`: habitat's DD-PPO `ResNetEncoder` with the `resnet50` backbone
@@ -53,26 +53,33 @@ def freeze(module: nn.Module) -> nn.Module:
 
 
 class CompactEncoder(nn.Module):
-    """len(channels) conv layers (3x3, stride 2, padding 1, ReLU): [B, H, W, c] -> [B, C, H/2^k, W/2^k]."""
+    """A patchify conv (kernel = stride = `patch`) then 3x3 stride-2 convs, ReLU after each:
+    [B, H, W, c] -> [B, channels[-1], H / (patch * 2^(len(channels) - 1)), ...].
 
-    def __init__(self, modality: str, channels: list[int] | tuple[int, ...]):
+    The non-overlapping first layer is 2-3x cheaper on CPU (forward and backward) than a stack
+    of 3x3 stride-2 convs with the same output size (docs/models.md)."""
+
+    def __init__(self, modality: str, channels: list[int] | tuple[int, ...], patch: int = 4):
         super().__init__()
         if modality not in ("rgb", "depth"):
             raise ValueError(f"CompactEncoder: modality must be 'rgb' or 'depth', got {modality!r}")
-        if not channels:
-            raise ValueError("CompactEncoder: need at least one conv layer")
+        if not channels or patch < 1:
+            raise ValueError("CompactEncoder: need at least one conv layer and patch >= 1")
         self.modality = modality
-        layers: list[nn.Module] = []
         c_in = 3 if modality == "rgb" else 1
-        for c_out in channels:
-            layers += [nn.Conv2d(c_in, c_out, kernel_size=3, stride=2, padding=1), nn.ReLU(inplace=True)]
-            c_in = c_out
+        layers: list[nn.Module] = [nn.Conv2d(c_in, channels[0], kernel_size=patch, stride=patch), nn.ReLU(inplace=True)]
+        for c_prev, c_out in zip(channels[:-1], channels[1:], strict=True):
+            layers += [nn.Conv2d(c_prev, c_out, kernel_size=3, stride=2, padding=1), nn.ReLU(inplace=True)]
         self.net = nn.Sequential(*layers)
         self.out_channels = int(channels[-1])
 
     def forward(self, images: Tensor) -> Tensor:
-        x = _rgb_unit(images) if self.modality == "rgb" else _depth_unit(images)
-        return self.net(x)
+        if self.modality == "rgb":  # 0..255 -> [0, 1] folded into the first conv's weights (cheaper)
+            first = self.net[0]
+            x = _to_channels_first(images, 3, "rgb").float()
+            x = F.relu(F.conv2d(x, first.weight / 255.0, first.bias, stride=first.stride))
+            return self.net[2:](x)
+        return self.net(_depth_unit(images))
 
 
 class _BasicBlock(nn.Module):

@@ -1,8 +1,11 @@
 """Instruction encoder: GloVe word vectors -> BiLSTM -> per-token states S and a token mask.
 
 Token ids follow VLN-CE: 0 = PAD, padded at the end to a fixed length (200). A sequence's
-length is the position of its last non-PAD token + 1; the LSTM runs on packed sequences, so
-padding never influences a state. An all-PAD instruction (e.g. the "no language" ablation) is
+length is the position of its last non-PAD token + 1. The BiLSTM is two unidirectional LSTMs:
+the forward one reads the padded batch left to right (a state never sees the padding after
+it); the backward one reads each instruction reversed within its own length, so it starts at
+the last real token. Padding thus never influences a real token's state (as with packed
+sequences, which are ~2x slower on CPU for these sizes). An all-PAD instruction (e.g. the "no language" ablation) is
 encoded as one PAD token so that attention over it stays defined.
 """
 
@@ -11,7 +14,6 @@ from __future__ import annotations
 import numpy as np
 import torch
 from torch import Tensor, nn
-from torch.nn.utils.rnn import pack_padded_sequence, pad_packed_sequence
 
 PAD_INDEX = 0
 
@@ -36,7 +38,8 @@ class InstructionEncoder(nn.Module):
         if weights.dim() != 2:
             raise ValueError(f"InstructionEncoder: embeddings must be a [vocab, dim] matrix, got shape {tuple(weights.shape)}")
         self.embedding = nn.Embedding.from_pretrained(weights, freeze=freeze, padding_idx=PAD_INDEX)
-        self.lstm = nn.LSTM(weights.shape[1], hidden_size, batch_first=True, bidirectional=True)
+        self.lstm_forward = nn.LSTM(weights.shape[1], hidden_size, batch_first=True)
+        self.lstm_backward = nn.LSTM(weights.shape[1], hidden_size, batch_first=True)
         self.output_size = 2 * hidden_size
 
     def forward(self, tokens: Tensor) -> tuple[Tensor, Tensor]:
@@ -47,8 +50,13 @@ class InstructionEncoder(nn.Module):
             raise ValueError(f"instruction: token ids must lie in [0, {self.embedding.num_embeddings}) (the vocabulary of the embedding matrix)")
         lengths = instruction_lengths(tokens)
         longest = int(lengths.max())
-        tokens = tokens[:, :longest]
-        packed = pack_padded_sequence(self.embedding(tokens), lengths.cpu(), batch_first=True, enforce_sorted=False)
-        states, _ = pad_packed_sequence(self.lstm(packed)[0], batch_first=True, total_length=longest)
-        mask = torch.arange(longest, device=tokens.device).unsqueeze(0) < lengths.unsqueeze(1)
+        positions = torch.arange(longest, device=tokens.device).unsqueeze(0)
+        mask = positions < lengths.unsqueeze(1)
+        # Reversal within each length: position i <-> length - 1 - i (padding stays at the end).
+        reverse = torch.where(mask, lengths.unsqueeze(1) - 1 - positions, positions)
+        embedded = self.embedding(tokens[:, :longest])
+        forward, _ = self.lstm_forward(embedded)
+        backward, _ = self.lstm_backward(embedded.gather(1, reverse.unsqueeze(-1).expand_as(embedded)))
+        backward = backward.gather(1, reverse.unsqueeze(-1).expand_as(backward))
+        states = torch.cat([forward, backward], dim=-1) * mask.unsqueeze(-1)
         return states, mask

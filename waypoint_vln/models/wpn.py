@@ -32,7 +32,7 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
-from waypoint_vln.models.attention import Attention, scaled_dot_attention
+from waypoint_vln.models.attention import Attention
 from waypoint_vln.models.distributions import NUM_FRAMES, WaypointActionBatch, WaypointDistribution
 from waypoint_vln.models.encoders import (
     CompactEncoder,
@@ -74,8 +74,11 @@ class ModelConfig:
     """Side (pixels) of the square RGB frames the model expects (paper: 224)."""
     depth_size: int = 48
     """Side (pixels) of the square depth frames the model expects (paper: 256)."""
-    compact_channels: list[int] = field(default_factory=lambda: [8, 16, 32])
-    """Output channels of the compact encoder's conv layers (3x3, stride 2 each)."""
+    compact_channels: list[int] = field(default_factory=lambda: [16, 32])
+    """Output channels of the compact encoder's conv layers: the first is the patchify conv,
+    each further one a 3x3 stride-2 conv (48 px -> 12 x 12 -> 6 x 6 maps by default)."""
+    compact_patch: int = 4
+    """Kernel size and stride (pixels) of the compact encoder's first conv."""
     rgb_weights: str | None = None
     """Path of a torchvision resnet18 state dict for the RGB encoder (`resnet` only; None = random init)."""
     depth_weights: str | None = None
@@ -141,7 +144,7 @@ class ModelConfig:
                 raise ModelConfigError(f"model.{name}: {getattr(self, name)!r} is not one of {', '.join(HEAD_KINDS)}")
         if self.encoder not in ENCODERS:
             raise ModelConfigError(f"model.encoder: {self.encoder!r} is not one of {', '.join(ENCODERS)}")
-        for name in ("rgb_size", "depth_size", "instruction_hidden_size", "hidden_size", "attention_size",
+        for name in ("rgb_size", "depth_size", "compact_patch", "instruction_hidden_size", "hidden_size", "attention_size",
                      "rgb_feature_size", "depth_feature_size", "summary_size", "context_size"):
             if getattr(self, name) <= 0:
                 raise ModelConfigError(f"model.{name}: must be > 0, got {getattr(self, name)}")
@@ -184,7 +187,8 @@ def batch_observations(observations: list[dict], device: torch.device | str = "c
 
 def _build_encoders(config: ModelConfig) -> tuple[nn.Module, nn.Module]:
     if config.encoder == "compact":
-        rgb, depth = CompactEncoder("rgb", config.compact_channels), CompactEncoder("depth", config.compact_channels)
+        rgb = CompactEncoder("rgb", config.compact_channels, config.compact_patch)
+        depth = CompactEncoder("depth", config.compact_channels, config.compact_patch)
     else:
         rgb, depth = ResNet18Encoder(), DDPPODepthEncoder(config.depth_size)
         if config.rgb_weights:
@@ -194,28 +198,6 @@ def _build_encoders(config: ModelConfig) -> tuple[nn.Module, nn.Module]:
     if config.freeze_encoders:
         freeze(rgb), freeze(depth)
     return rgb, depth
-
-
-class _SpatialAttention(nn.Module):
-    """Attention of a query over the positions of each frame's feature map (1x1-conv keys / values)."""
-
-    def __init__(self, channels: int, attention_size: int, value_size: int):
-        super().__init__()
-        self.key = nn.Linear(channels, attention_size)
-        self.value = nn.Linear(channels, value_size)
-
-    def project(self, maps: Tensor) -> tuple[Tensor, Tensor]:
-        """maps [B, 12, C, h, w] -> keys [B, 12, hw, A], values [B, 12, hw, v]."""
-        positions = maps.flatten(-2).transpose(-1, -2)
-        return self.key(positions), self.value(positions)
-
-    @staticmethod
-    def attend(query: Tensor, keys: Tensor, values: Tensor) -> Tensor:
-        """query [N, A], keys [N, 12, hw, A] -> [N, 12, v]."""
-        n, frames = keys.shape[:2]
-        q = query.unsqueeze(1).expand(n, frames, query.shape[-1]).reshape(n * frames, -1)
-        out, _ = scaled_dot_attention(q, keys.flatten(0, 1), values.flatten(0, 1))
-        return out.view(n, frames, -1)
 
 
 class WaypointPolicy(nn.Module):
@@ -235,9 +217,8 @@ class WaypointPolicy(nn.Module):
         self.context = nn.Linear(cv + cd, config.context_size)
         self.visual_gru = nn.GRUCell(config.summary_size + config.context_size + PREV_ACTION_SIZE, h)
         self.instruction_attention = Attention(h, ds, a)
-        self.spatial_query = nn.Linear(ds, a)
-        self.rgb_spatial = _SpatialAttention(cv, a, config.rgb_feature_size)
-        self.depth_spatial = _SpatialAttention(cd, a, config.depth_feature_size)
+        self.rgb_spatial_attention = Attention(ds, cv, a, config.rgb_feature_size)
+        self.depth_spatial_attention = Attention(ds, cd, a, config.depth_feature_size)
         frame_size = config.rgb_feature_size + config.depth_feature_size + ANGLE_FEATURE_SIZE
         self.frame_size = frame_size
         self.pano_attention = Attention(ds, frame_size, a)
@@ -337,39 +318,40 @@ class WaypointPolicy(nn.Module):
 
         tokens = obs["instruction"].reshape(t_len * n, -1)
         instr, instr_mask = self.instruction_encoder(tokens)
-        instr_keys = self.instruction_attention.key(instr).view(t_len, n, *instr.shape[1:-1], -1)
         instr, instr_mask = instr.view(t_len, n, *instr.shape[1:]), instr_mask.view(t_len, n, -1)
 
         pooled_rgb, pooled_depth = rgb_maps.mean(dim=(-2, -1)), depth_maps.mean(dim=(-2, -1))  # [T, N, 12, C]
         summary = F.relu(self.rgb_summary(pooled_rgb)).mean(dim=2)
-        rgb_keys, rgb_values = self.rgb_spatial.project(rgb_maps.flatten(0, 1))
-        depth_keys, depth_values = self.depth_spatial.project(depth_maps.flatten(0, 1))
-        rgb_keys, rgb_values, depth_keys, depth_values = (
-            x.view(t_len, n, *x.shape[1:]) for x in (rgb_keys, rgb_values, depth_keys, depth_values))
+        rgb_positions = rgb_maps.flatten(-2).transpose(-1, -2)  # [T, N, 12, ij, Cv]
+        depth_positions = depth_maps.flatten(-2).transpose(-1, -2)
         angles = obs["angle_features"].to(dtype)
         prev_actions = obs["prev_action"].to(dtype)
         prev_frames = obs["prev_frame"].long()
 
+        # Per-step views via unbind (its backward stacks the step gradients once; indexing [t]
+        # would allocate a zero gradient of the full tensor for every step).
+        steps = zip(masks.unbind(0), prev_frames.unbind(0), prev_actions.unbind(0), summary.unbind(0),
+                    instr.unbind(0), instr_mask.unbind(0), rgb_positions.unbind(0), depth_positions.unbind(0),
+                    angles.unbind(0), pooled_rgb.unbind(0), pooled_depth.unbind(0), strict=True)
         h_vis, h_a, prev_rgb, prev_depth = self._split_state(rnn_states)
         rows = torch.arange(n, device=masks.device)
         frames_out, hidden_out = [], []
-        for t in range(t_len):
-            m = masks[t].unsqueeze(-1)
+        for mask, prev_frame, prev_action, summ, s, s_mask, rgb_pos, depth_pos, angle, p_rgb, p_depth in steps:
+            m = mask.unsqueeze(-1)
             h_vis, h_a = h_vis * m, h_a * m
-            has_prev = ((prev_frames[t] >= 0) & (masks[t] > 0)).to(dtype).unsqueeze(-1)
-            idx = prev_frames[t].clamp(min=0)
+            has_prev = ((prev_frame >= 0) & (mask > 0)).to(dtype).unsqueeze(-1)
+            idx = prev_frame.clamp(min=0)
             ctx = F.relu(self.context(torch.cat([prev_rgb[rows, idx], prev_depth[rows, idx]], dim=-1))) * has_prev
-            h_vis = self.visual_gru(torch.cat([summary[t], ctx, prev_actions[t]], dim=-1), h_vis)
-            s_hat, _ = scaled_dot_attention(self.instruction_attention.query(h_vis), instr_keys[t], instr[t], instr_mask[t])
-            q = self.spatial_query(s_hat)
-            v_hat = _SpatialAttention.attend(q, rgb_keys[t], rgb_values[t])
-            d_hat = _SpatialAttention.attend(q, depth_keys[t], depth_values[t])
-            frames = torch.cat([v_hat, d_hat, angles[t]], dim=-1)  # I_t [N, 12, F]
+            h_vis = self.visual_gru(torch.cat([summ, ctx, prev_action], dim=-1), h_vis)
+            s_hat, _ = self.instruction_attention(h_vis, s, s_mask)
+            v_hat, _ = self.rgb_spatial_attention(s_hat, rgb_pos)  # [N, 12, rgb_feature_size]
+            d_hat, _ = self.depth_spatial_attention(s_hat, depth_pos)
+            frames = torch.cat([v_hat, d_hat, angle], dim=-1)  # I_t [N, 12, F]
             x, _ = self.pano_attention(s_hat, frames)
-            h_a = self.action_gru(torch.cat([x, s_hat, h_vis, prev_actions[t]], dim=-1), h_a)
+            h_a = self.action_gru(torch.cat([x, s_hat, h_vis, prev_action], dim=-1), h_a)
             frames_out.append(frames)
             hidden_out.append(h_a)
-            prev_rgb, prev_depth = pooled_rgb[t], pooled_depth[t]
+            prev_rgb, prev_depth = p_rgb, p_depth
 
         frames_all = torch.cat(frames_out)  # [T*N, 12, F]
         hidden = torch.cat(hidden_out)  # [T*N, H]
