@@ -19,6 +19,7 @@ def register(app: typer.Typer) -> None:
         agent: Annotated[str, typer.Option(help=AGENT_HELP)] = "oracle-cn",
         checkpoint: Annotated[Path, typer.Option(help="Evaluate a trained model checkpoint instead of a built-in agent.")] = None,
         navigator: Annotated[str, typer.Option(help="Navigator for --checkpoint: cn or dn (default cn).")] = None,
+        instruction: Annotated[str, typer.Option(help="For --checkpoint: given, or padding (language ablation: every token PAD).")] = "given",
         data: Annotated[Path, typer.Option(help="Dataset directory holding <split>/<split>.json.gz and scenes/.")] = None,
         split: Annotated[str, typer.Option(help="Split to evaluate.")] = "val_unseen",
         workers: Annotated[int, typer.Option(min=1, help="Worker processes (results do not depend on it).")] = 1,
@@ -47,7 +48,7 @@ def register(app: typer.Typer) -> None:
             raise typer.BadParameter("run directories are only accepted with --compare")
         if data is None or out is None:
             raise typer.BadParameter("--data and --out are required to evaluate (or use --compare RUN...)")
-        summary = _evaluate(agent, checkpoint, navigator, data, split, workers, out, robot, max_episodes, dtw, sct,
+        summary = _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes, dtw, sct,
                             rrt_iterations, sct_cache)
         if report:
             from waypoint_vln.eval.report import write_report
@@ -58,7 +59,7 @@ def register(app: typer.Typer) -> None:
         console.print(f"{summary['num_episodes']} episodes -> {out}")
 
 
-def _evaluate(agent, checkpoint, navigator, data, split, workers, out, robot, max_episodes, dtw, sct, rrt_iterations, sct_cache) -> dict:
+def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes, dtw, sct, rrt_iterations, sct_cache) -> dict:
     import os
 
     from waypoint_vln.data.episodes import load_split
@@ -68,7 +69,11 @@ def _evaluate(agent, checkpoint, navigator, data, split, workers, out, robot, ma
         from waypoint_vln.agents.policy import policy_agent_factory
 
         navigator = navigator or "cn"
-        factory, description = policy_agent_factory(checkpoint, navigator), f"{checkpoint} ({navigator})"
+        try:
+            factory = policy_agent_factory(checkpoint, navigator, instruction)
+        except (ValueError, FileNotFoundError) as e:
+            raise typer.BadParameter(str(e)) from e
+        description = f"{checkpoint} ({navigator}, instruction {instruction})"
     else:
         try:
             factory, default_navigator = builtin_agent(agent)
@@ -79,7 +84,9 @@ def _evaluate(agent, checkpoint, navigator, data, split, workers, out, robot, ma
         navigator, description = default_navigator, agent
     if sct_cache is None:
         sct_cache = data / "sct_cache" if os.access(data, os.W_OK) else out / "sct_cache"
-    config = EvalConfig(navigator=navigator, dtw_method=dtw, robot=robot, compute_sct=sct, rrt_iterations=rrt_iterations)
+    # a trained model's factory says which frame sizes it was trained with
+    sizes = {k: int(getattr(factory, k)) for k in ("rgb_size", "depth_size") if hasattr(factory, k)}
+    config = EvalConfig(navigator=navigator, dtw_method=dtw, robot=robot, compute_sct=sct, rrt_iterations=rrt_iterations, **sizes)
     try:
         config.validate()
         from waypoint_vln.eval.motion_model import MotionModel

@@ -258,7 +258,10 @@ def compare_runs(run_dirs: Sequence[str | Path]) -> str:
         path = Path(run_dir) / "summary.json"
         if not path.exists():
             raise FileNotFoundError(f"{path}: not a run directory (no summary.json); run `waypoint-vln eval --out {run_dir}` first")
-        summaries[Path(run_dir).name or str(run_dir)] = read_json(path)
+        name = Path(run_dir).name or str(run_dir)
+        while name in summaries:  # two runs with the same folder name: fall back to longer labels
+            name = f"{name} ({len(summaries) + 1})"
+        summaries[name] = read_json(path)
     return markdown_table(summaries)
 
 
