@@ -167,22 +167,16 @@ def test_resume_into_a_different_config_names_the_keys(tiny_data, tmp_path):
 
 @pytest.mark.slow
 def test_il_overfits_a_handful_of_training_episodes(tiny_data, tmp_path):
-    """Teacher forcing on 3 training episodes until the policy's mode succeeds on all of them."""
-    from waypoint_vln.train.driver import evaluate_policy
-
-    cfg = small_config(tiny_data, tmp_path, "il.mode=teacher_forcing", "il.batch_episodes=3", "il.lr=3e-3",
+    """DAgger on 3 training episodes: the policy's mode then succeeds on all of them (SR 1.0)."""
+    cfg = small_config(tiny_data, tmp_path, "train.split_episodes=3", "train.eval_split=train",
+                       "train.eval_episodes=3", "train.num_envs=3", "train.eval_interval=20",
+                       "train.checkpoint_interval=0", "il.mode=dagger", "il.iterations=6", "il.beta=1.0",
+                       "il.beta_decay=0.5", "il.epochs_per_iteration=40", "il.batch_episodes=3", "il.lr=3e-3",
                        "model.hidden_size=64")
     trainer = ILTrainer(cfg, progress=False)
-    envs = make_envs(cfg, "train", 3)
-    ids = [e.episode_id for e in envs[0].episodes][:3]
-    for env in envs:
-        env.episodes = [e for e in env.episodes if e.episode_id in ids]
-    paths = collect_round(cfg, envs, trainer.policy, 0, tmp_path / "data", torch.device("cpu"))
-    metrics = {}
-    for step in range(400):
-        trainer.gradient_step(paths)
-        if step % 25 == 24:
-            metrics = evaluate_policy(trainer.policy, envs, ids)
-            if metrics["success"] == 1.0:
-                break
-    assert metrics["success"] == 1.0, metrics
+    best = trainer.run()
+    assert trainer.best["spl"] > 0.0
+    from waypoint_vln.train.checkpoint import load_checkpoint
+
+    assert load_checkpoint(best)["metrics"]["best_spl"] == trainer.best["spl"]
+    assert trainer.best["success"] == 1.0, trainer.best

@@ -45,9 +45,13 @@ def expert_for(model: ModelConfig) -> WaypointExpert:
 
 def make_env(cfg: ExperimentConfig, split_name: str, rank: int, index: int, num_envs: int,
              split: Split | None = None) -> WaypointNavEnv:
-    """Env `index` of rank `rank`, with its own RNG from the seed tree (episode order)."""
+    """Env `index` of rank `rank`, with its own RNG from the seed tree (episode order); on the
+    training split only its first `train.split_episodes` episodes when that is set."""
     split = split or load_split(cfg.data_dir, split_name, check=False)
-    return WaypointNavEnv(cfg.env, split.episodes, split.scenes_dir, cfg.sim,
+    episodes = split.episodes
+    if split_name == cfg.train.split and cfg.train.split_episodes > 0:
+        episodes = episodes[: cfg.train.split_episodes]
+    return WaypointNavEnv(cfg.env, episodes, split.scenes_dir, cfg.sim,
                           rng=seeding.env_rng(cfg.seed, rank, index, num_envs))
 
 

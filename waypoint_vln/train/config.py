@@ -26,6 +26,8 @@ class TrainConfig:
     """Worker processes for those envs; 0 steps them in the training process."""
     split: str = "train"
     """Split the agent is trained on."""
+    split_episodes: int = 0
+    """Train on the first N episodes of `split` only (0 = all; overfitting checks, debugging)."""
     eval_split: str = "val_unseen"
     """Split of the periodic evaluation; the best checkpoint by its SPL is kept."""
     eval_episodes: int = 0

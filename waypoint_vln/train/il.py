@@ -309,7 +309,7 @@ class ILTrainer:
         self.position = {"round": 0, "collected": False, "epoch": 0, "batch": 0}
         self.counters = {"epochs": 0, "gradient_steps": 0, "samples": 0}
         self.shards: dict[int, list[str]] = {}
-        self.best = {"spl": -1.0, "epoch": -1}
+        self.best = {"spl": -1.0, "success": 0.0, "epoch": -1}
         self.logger = ScalarLogger(self.out_dir)
         self._train_envs: list | None = None
         self._eval_envs: list | None = None
@@ -323,6 +323,8 @@ class ILTrainer:
 
     def _round_sizes(self) -> list[int]:
         n = len(self.train_split.episodes)
+        if self.cfg.train.split_episodes > 0:
+            n = min(n, self.cfg.train.split_episodes)
         per = n if self.cfg.il.episodes_per_iteration <= 0 else min(n, self.cfg.il.episodes_per_iteration)
         return [per * (k + 1) for k in range(self.rounds)]
 
@@ -349,7 +351,7 @@ class ILTrainer:
             "counters": dict(self.counters),
             "data": {"position": dict(self.position), "shards": {str(k): v for k, v in self.shards.items()}},
             "rng": [capture_rng()],
-            "metrics": {"best_spl": self.best["spl"], "best_epoch": self.best["epoch"]},
+            "metrics": {f"best_{k}": v for k, v in self.best.items()},
         }
 
     def save(self, name: str = "latest.pt") -> Path:
@@ -369,7 +371,7 @@ class ILTrainer:
         if missing:
             raise DataFileError(f"{path}: {len(missing)} IL shard(s) it refers to are missing under {self.data_dir} "
                                 f"(e.g. {missing[0]}); restore them or start a new out_dir")
-        self.best = {"spl": ckpt["metrics"]["best_spl"], "epoch": ckpt["metrics"]["best_epoch"]}
+        self.best = {k: ckpt["metrics"][f"best_{k}"] for k in self.best}
         restore_rng(ckpt["rng"][0])
 
     # ---- envs
@@ -426,7 +428,7 @@ class ILTrainer:
         epoch = self.counters["epochs"]
         self.logger.log({f"eval/{k}": v for k, v in metrics.items()}, epoch)
         if metrics["spl"] > self.best["spl"]:
-            self.best = {"spl": metrics["spl"], "epoch": epoch}
+            self.best = {"spl": metrics["spl"], "success": metrics["success"], "epoch": epoch}
             self.save("best.pt")
         return metrics
 

@@ -1,0 +1,65 @@
+# HPN -/C (paper Table 1; distance none, offset continuous) trained from scratch with DD-PPO and the
+# paper's hyperparameters (DESIGN.md section 1): 4 envs per rank, rollout 16, sync fraction 0.6,
+# 2 epochs x 4 mini-batches, Adam 2e-4 (eps 1e-5), clip 0.2, GAE 0.99 / 0.95, normalised advantages,
+# c_v 0.5, c_r 0.1146, c_e 0.1 (c_p 1.5, c_o 1.0, c_d 1.0), max grad norm 0.2.
+# Paper scale: ResNet-18 RGB at 224 px and the DD-PPO ResNet-50 depth at 256 px, both frozen; point
+# model.rgb_weights / model.depth_weights at the torchvision / habitat DD-PPO weight files.
+# Launch: torchrun --nproc_per_node=<GPUs> --no-python waypoint-vln train --config configs/hpn-c.yaml
+# The paper ran about 200M steps on 64 GPUs (12,200 updates x 64 ranks x 4 envs x 16 steps).
+name: hpn-c
+data_dir: data/standard
+out_dir: runs/hpn-c
+seed: 0
+env:
+  navigator: cn
+  allow_sliding: false
+  rgb_size: 224
+  depth_size: 256
+model:
+  distance: none
+  offset: continuous
+  encoder: resnet
+  rgb_size: 224
+  depth_size: 256
+  rgb_weights: null
+  depth_weights: null
+  freeze_encoders: true
+  hidden_size: 512
+  instruction_hidden_size: 128
+  attention_size: 128
+  rgb_feature_size: 256
+  depth_feature_size: 128
+  summary_size: 256
+  context_size: 256
+train:
+  algorithm: ppo
+  num_envs: 4
+  vector_workers: 4
+  split: train
+  eval_split: val_unseen
+  eval_episodes: 0
+  eval_interval: 100
+  checkpoint_interval: 50
+  adam_eps: 1.0e-05
+  init_checkpoint: ""
+  device: auto
+ppo:
+  num_updates: 12200
+  rollout_steps: 16
+  epochs: 2
+  num_mini_batches: 4
+  lr: 2.0e-04
+  clip: 0.2
+  clip_value_loss: true
+  gamma: 0.99
+  tau: 0.95
+  normalize_advantage: true
+  value_loss_coef: 0.5
+  offset_reg_coef: 0.1146
+  entropy_coef: 0.1
+  pano_entropy_coef: 1.5
+  offset_entropy_coef: 1.0
+  distance_entropy_coef: 1.0
+  max_grad_norm: 0.2
+  sync_fraction: 0.6
+  store_features: true
