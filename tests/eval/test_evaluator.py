@@ -94,3 +94,13 @@ def test_bad_inputs_are_explained(mini_data, tmp_path):
         run("forward", mini_data, tmp_path, dtw_method="approx")
     with pytest.raises(FileNotFoundError, match="summary.json"):
         compare_runs([tmp_path / "nothing"])
+
+
+def _broken_agent():
+    raise ValueError("no such checkpoint")
+
+
+def test_worker_setup_error_stops_the_run(mini_data, tmp_path):
+    split = load_split(mini_data, "val_unseen")
+    with pytest.raises(RuntimeError, match="no such checkpoint"):
+        evaluate(_broken_agent, split, tmp_path, EvalConfig(compute_sct=False), workers=2, progress=False)

@@ -53,7 +53,7 @@ def register(app: typer.Typer) -> None:
         if report:
             from waypoint_vln.eval.report import write_report
 
-            index = write_report(out, data, split)
+            index = write_report(out, data, split, progress=True)
             console.print(f"report: {index}")
         console.print(compare_runs([out]), markup=False)
         console.print(f"{summary['num_episodes']} episodes -> {out}")

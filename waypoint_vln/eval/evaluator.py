@@ -179,7 +179,7 @@ class _EpisodeRunner:
                        collisions=float(trajectory.collisions))
         goal = episode.goal_position
         if goal is None:  # test split: no goal, no success-based metrics
-            return metrics
+            return _finite_or_none(metrics)
         sim = self.env.sim
         distances = np.array([sim.geodesic_distance(p, goal) for p in trajectory.positions])
         truth = self.ground_truth.get(str(episode.episode_id))
@@ -198,14 +198,22 @@ def _finite_or_none(metrics: dict) -> dict:
 
 
 _RUNNER: _EpisodeRunner | None = None
+_SETUP_ERROR: Exception | None = None
 
 
 def _init_worker(*args) -> None:
-    global _RUNNER
-    _RUNNER = _EpisodeRunner(*args)
+    # A failing pool initializer makes multiprocessing respawn workers forever; keep the error
+    # and raise it from the first task instead, so the evaluation stops with its message.
+    global _RUNNER, _SETUP_ERROR
+    try:
+        _RUNNER = _EpisodeRunner(*args)
+    except Exception as e:  # noqa: BLE001 - re-raised in _run_in_worker
+        _SETUP_ERROR = e
 
 
 def _run_in_worker(episode_id: str) -> dict:
+    if _SETUP_ERROR is not None:
+        raise RuntimeError(f"evaluator worker setup failed: {type(_SETUP_ERROR).__name__}: {_SETUP_ERROR}") from _SETUP_ERROR
     return _RUNNER.run(episode_id)
 
 

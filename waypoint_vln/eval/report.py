@@ -41,11 +41,15 @@ def _rows(metrics: dict) -> list[tuple[str, str, str]]:
     return [(short, "%" if unit == "fraction" else unit, _value(metrics.get(key), unit)) for key, short, unit in METRICS]
 
 
-def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, max_maps: int = MAX_MAPS) -> Path:
+def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, max_maps: int = MAX_MAPS,
+                 progress: bool = False) -> Path:
     """Write `run_dir/report/index.html` (+ `report/maps/episode_<id>.png`) and return its path.
 
-    data_dir / split_name: the dataset the run evaluated (for scenes, goals and reference paths).
+    data_dir / split_name: the dataset the run evaluated (for scenes, goals and reference paths);
+    progress: show a rich progress bar while the maps are drawn.
     """
+    from rich.progress import track
+
     from waypoint_vln.data.episodes import load_split
     from waypoint_vln.sim.simulator import Simulator
 
@@ -57,7 +61,7 @@ def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, max
     report_dir = run_dir / "report"
     grids: dict[str, object] = {}
     sections = []
-    for index, record in enumerate(records):
+    for index, record in enumerate(track(records, description="report maps", disable=not progress)):
         key = str(record["episode_id"])
         episode = episodes.get(key)
         if episode is None:
