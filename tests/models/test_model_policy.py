@@ -9,7 +9,12 @@ import torch
 
 from waypoint_vln.models.attention import scaled_dot_attention
 from waypoint_vln.models.variants import VARIANTS, variant
-from waypoint_vln.models.wpn import ModelConfig, ModelConfigError, WaypointPolicy
+from waypoint_vln.models.wpn import (
+    ModelConfig,
+    ModelConfigError,
+    WaypointPolicy,
+    batch_observations,
+)
 
 SMALL = dict(rgb_size=16, depth_size=16, compact_channels=[4, 8], compact_patch=2, hidden_size=32, instruction_hidden_size=16,
              attention_size=16, rgb_feature_size=16, depth_feature_size=8, summary_size=16, context_size=16)
@@ -196,3 +201,14 @@ def test_invalid_configs_raise():
         variant("wpn-xx")
     with pytest.raises(ModelConfigError, match="encoder: resnet"):
         variant("wpn-cc", rgb_weights="/tmp/x.pth")
+
+
+def test_batch_observations_stacks_numpy_env_observations(embeddings, obs_factory):
+    policy = _policy("hpn-c", embeddings)
+    batched = obs_factory((3,), size=16, seed=10)
+    per_env = [{k: v[i].numpy() for k, v in batched.items()} for i in range(3)]
+    stacked = batch_observations(per_env)
+    for key, value in batched.items():
+        assert torch.equal(stacked[key], value), key
+    out = policy(stacked, policy.initial_state(3), torch.ones(3))
+    assert out.value.shape == (3,)

@@ -46,6 +46,29 @@ def _median_ms(fn, reps: int, warmup: int = 1) -> float:
     return 1000.0 * statistics.median(times)
 
 
+def _process_ms(fn, reps: int, warmup: int = 1) -> float:
+    """Mean process CPU time (ms) per call: less sensitive to other processes than wall time."""
+    for _ in range(warmup):
+        fn()
+    start = time.process_time()
+    for _ in range(reps):
+        fn()
+    return 1000.0 * (time.process_time() - start) / reps
+
+
+def _one_thread_cpu_ms(torch, config, reps: int) -> float:
+    """Process CPU ms of one rollout step (8 envs) with a single torch thread."""
+    policy = _policy(torch, config)
+    obs = _observations(torch, NUM_ENVS, config.rgb_size, config.depth_size)
+    state, masks = policy.initial_state(NUM_ENVS), torch.ones(NUM_ENVS)
+    torch.set_num_threads(1)
+    try:
+        with torch.inference_mode():
+            return _process_ms(lambda: policy.act(obs, state, masks), reps)
+    finally:
+        torch.set_num_threads(THREADS)
+
+
 def _policy(torch, config):
     from waypoint_vln.models.wpn import WaypointPolicy
 
@@ -53,17 +76,19 @@ def _policy(torch, config):
     return WaypointPolicy(config, torch.randn(VOCAB_SIZE, 50)).eval()
 
 
-def _forward_times(torch, config, num_envs: int, reps: int) -> dict[str, float]:
-    """Median ms of one rollout step for `num_envs` envs: whole forward, encoders alone, the rest."""
+def _forward_times(torch, config, num_envs: int, reps: int, breakdown: bool = True) -> dict[str, float]:
+    """Median ms of one rollout step for `num_envs` envs: whole forward, and with `breakdown` the
+    encoders alone and everything else (cached features)."""
     policy = _policy(torch, config)
     obs = _observations(torch, num_envs, config.rgb_size, config.depth_size)
     state, masks = policy.initial_state(num_envs), torch.ones(num_envs)
     with torch.inference_mode():
-        forward = _median_ms(lambda: policy.act(obs, state, masks), reps)
-        encode = _median_ms(lambda: policy.encode(obs), reps)
-        cached = {k: v for k, v in obs.items() if k not in ("rgb", "depth")} | policy.encode(obs)
-        core = _median_ms(lambda: policy.act(cached, state, masks), reps)
-    return {"forward_ms": forward, "encode_ms": encode, "core_ms": core}
+        out = {"forward_ms": _median_ms(lambda: policy.act(obs, state, masks), reps)}
+        if breakdown:
+            out["encode_ms"] = _median_ms(lambda: policy.encode(obs), reps)
+            cached = {k: v for k, v in obs.items() if k not in ("rgb", "depth")} | policy.encode(obs)
+            out["core_ms"] = _median_ms(lambda: policy.act(cached, state, masks), reps)
+    return out
 
 
 def _train_samples_per_s(torch, config, reps: int) -> float:
@@ -145,9 +170,9 @@ def run(quick: bool = False) -> dict:
     cpu = variant("wpn-cc")
     reps = 5 if quick else 30
     cpu_times = _forward_times(torch, cpu, NUM_ENVS, reps)
-    hpn_times = _forward_times(torch, variant("hpn--"), NUM_ENVS, reps)
+    hpn_times = _forward_times(torch, variant("hpn--"), NUM_ENVS, reps, breakdown=False)
     paper_envs = 1 if quick else NUM_ENVS
-    paper_times = _forward_times(torch, paper_variant("wpn-cc"), paper_envs, 1 if quick else 3)
+    paper_times = _forward_times(torch, paper_variant("wpn-cc"), paper_envs, 1 if quick else 2, breakdown=False)
     result: dict = {
         "cpu_rgb_size": cpu.rgb_size,
         "cpu_depth_size": cpu.depth_size,
@@ -157,11 +182,11 @@ def run(quick: bool = False) -> dict:
         "cpu_encode_ms": cpu_times["encode_ms"],
         "cpu_core_ms": cpu_times["core_ms"],
         "cpu_forward_ms_hpn": hpn_times["forward_ms"],
+        "cpu_forward_cpu_ms_1thread": _one_thread_cpu_ms(torch, cpu, reps),
         "cpu_forward_target_ms": 20.0,
         "cpu_forward_meets_target": cpu_times["forward_ms"] <= 20.0,
         "paper_num_envs": paper_envs,
         "paper_forward_ms": paper_times["forward_ms"],
-        "paper_encode_ms": paper_times["encode_ms"],
         "paper_forward_ms_per_env": paper_times["forward_ms"] / paper_envs,
         "cpu_train_samples_per_s": _train_samples_per_s(torch, cpu, 2 if quick else 5),
     }
