@@ -11,6 +11,7 @@ from waypoint_vln.data.instructions import (
     check_vocabulary,
     generate_instructions,
     plan_route,
+    realize,
     template_words,
 )
 from waypoint_vln.data.vocab import r2r_vocab
@@ -104,6 +105,16 @@ def test_rival_room_is_told_apart_by_side_or_by_an_object():
     house.objects[2] = _object(2, "desk", "red", 3, 7.5, -3.5)
     house.objects.append(_object(5, "desk", "red", 4, 0.5, -3.5))
     assert plan_route(house, path, 0.0) is None
+
+
+def test_synonyms_replace_only_their_own_room_type():
+    plan = plan_route(make_house(), PATH, 0.0)
+    hallway_names, kitchen_names = set(), set()
+    for seed in range(40):
+        text = realize(plan, np.random.default_rng(seed)).lower()
+        hallway_names |= {w for w in ("hallway", "hall", "corridor") if f" {w}" in text}
+        kitchen_names |= {"kitchen"} if "kitchen" in text else set()
+    assert {"hallway", "corridor"} <= hallway_names and kitchen_names == {"kitchen"}
 
 
 def test_template_words_are_r2r_words_and_unknown_scene_words_are_reported():

@@ -3,16 +3,17 @@
 Two stages:
 1. `plan_route(scene, path, start_heading)` turns the geometry into an ordered list of events
    (deterministic): the initial turn (from the start heading to the first 0.5 m of path), the
-   room the path leaves, the rooms it crosses and enters, its turns (slight 35-60 deg, plain 60-135 deg, around > 135 deg), landmarks it passes (objects
-   within 1.5 m of the path, visible from it) and the stop landmark (an object within 1.0 m of the
+   room the path leaves, the rooms it crosses and enters, its turns (slight 35-60 deg, plain
+   60-135 deg, around > 135 deg), landmarks it passes (objects within 1.5 m of the path,
+   visible from it) and the stop landmark (an object within 1.0 m of the
    goal). Every room and object is named so that it is unambiguous at that point: an object by
    category, or colour + category when its room holds another object of that category; a room
    entered next to another room of the same type by its side as seen from 1 m before the door
    ("the bedroom on the left": its centre lies left of every rival's) or by an object category
    only it holds ("the bedroom with the desk"). When the goal or a room on the way cannot
    be identified, `plan_route` returns None and the caller picks another path.
-2. `realize(plan, rng)` words the events with random templates and synonyms; all words are in the
-   R2R vocabulary (`check_vocabulary`). `generate_instructions` gives `count` distinct texts.
+2. `realize(plan, rng)` words the events with random templates and synonyms (of verbs, room
+   types and object categories); all words are in the R2R vocabulary (`check_vocabulary`). `generate_instructions` gives `count` distinct texts.
 """
 
 from __future__ import annotations
@@ -61,7 +62,8 @@ class Event:
 
     kind: "start_turn" | "exit" | "turn" | "through" | "enter" | "pass" | "stop" | "stop_room";
     `turn` is ("left" | "right" | "around", "slight" | "plain"); `room` a room phrase
-    ("bedroom", "bedroom on the left"); `thing` an object noun phrase without article and
+    ("bedroom", "bedroom on the left") and `room_type` the words of its type ("bedroom");
+    `thing` an object category and
     `color` its colour, `color_needed` when the colour is required to identify it; `side` the
     side ("left" / "right") on which a passed landmark lies.
     """
@@ -70,6 +72,7 @@ class Event:
     at: float
     turn: tuple[str, str] | None = None
     room: str | None = None
+    room_type: str | None = None
     thing: str | None = None
     color: str | None = None
     color_needed: bool = False
@@ -259,7 +262,7 @@ def plan_route(scene, path: np.ndarray, start_heading: float, is_visible: Visibi
 
     for k, (room, s_in, s_out) in enumerate(visits):
         if k == 0:
-            events.append(Event("exit", s_out, room=room_words(room.type)))
+            events.append(Event("exit", s_out, room=room_words(room.type), room_type=room_words(room.type)))
         elif k > 0:
             i = int(np.searchsorted(s, s_in))
             before = max(i - int(1.0 / SAMPLE_STEP), 0)
@@ -268,7 +271,8 @@ def plan_route(scene, path: np.ndarray, start_heading: float, is_visible: Visibi
             phrase = _room_phrase(scene, room, visits[k - 1][0], seen, points[before][[0, 2]], _heading(d[[0, 2]]))
             if phrase is None:
                 return None
-            events.append(Event("through" if k < len(visits) - 1 else "enter", s_in, room=phrase))
+            events.append(Event("through" if k < len(visits) - 1 else "enter", s_in, room=phrase,
+                                room_type=room_words(room.type)))
         events.extend(_passed_landmarks(scene, room, points, s, s_in, s_out, length, is_visible))
 
     stop = _stop_event(scene, visits[-1][0], goal, length)
@@ -321,10 +325,11 @@ def _stop_event(scene, goal_room, goal: np.ndarray, length: float) -> Event | No
     if candidates:
         _, _, obj = min(candidates)
         needed = _color_needed(obj, others)
-        return Event("stop", length, thing=obj.category, color=obj.color, color_needed=needed, room=room_words(goal_room.type))
+        return Event("stop", length, thing=obj.category, color=obj.color, color_needed=needed,
+                     room=room_words(goal_room.type), room_type=room_words(goal_room.type))
     far = np.linalg.norm(goal_room.polygon - goal[[0, 2]], axis=1).max()
     if far <= SUCCESS_RADIUS:
-        return Event("stop_room", length, room=room_words(goal_room.type))
+        return Event("stop_room", length, room=room_words(goal_room.type), room_type=room_words(goal_room.type))
     return None
 
 
@@ -357,8 +362,20 @@ _TEMPLATES: dict[str, tuple[str, ...]] = {
     "start_slight": ("turn slightly {dir}", "bear {dir}", "face slightly {dir}", "turn a little {dir}"),
     "start_around": ("turn around", "turn around", "face the other way", "turn all the way around"),
 }
+ROOM_SYNONYMS: dict[str, tuple[str, ...]] = {
+    "hallway": ("hall", "corridor"), "living room": ("lounge", "family room"),
+    "bathroom": ("restroom", "washroom"), "dining room": ("dining area",), "office": ("study",),
+    "laundry room": ("laundry",),
+}
+"""Other names of a room type (said instead of the type half the time)."""
+OBJECT_SYNONYMS: dict[str, tuple[str, ...]] = {
+    "couch": ("sofa",), "tv": ("television",), "fridge": ("refrigerator",), "bathtub": ("tub",),
+    "shelves": ("bookshelf", "shelf"), "washer": ("washing machine",), "rug": ("carpet", "mat"),
+    "plant": ("potted plant",), "counter": ("countertop",), "cabinet": ("cupboard",),
+}
+"""Other names of an object category (said instead of the category half the time)."""
 _HALLWAY_THROUGH = ("walk down the {room}", "go down the {room}", "walk along the {room}")
-_JOINERS = (" and ", " and ", " then ", " and then ")
+_JOINERS = (" and ", " and ", " then ")
 _OPENERS = ("now ", "next ", "then ")
 _FINISHERS = (" and wait there", " and wait")
 
@@ -371,23 +388,28 @@ def _clause(event: Event, rng: np.random.Generator) -> str:
         templates = _TEMPLATES[key]
         return str(rng.choice(templates)).format(dir=direction)
     templates = _TEMPLATES[event.kind]
-    if event.kind == "through" and event.room and ("hallway" in event.room or event.room.startswith("hall")):
+    if event.kind == "through" and event.room_type == "hallway":
         templates = templates + _HALLWAY_THROUGH
+    room = event.room
+    if room is not None and event.room_type in ROOM_SYNONYMS and rng.random() < 0.5:
+        room = room.replace(event.room_type, str(rng.choice(ROOM_SYNONYMS[event.room_type])), 1)
     thing = event.thing
+    if thing is not None and thing in OBJECT_SYNONYMS and rng.random() < 0.5:
+        thing = str(rng.choice(OBJECT_SYNONYMS[thing]))
     if thing is not None and event.color and (event.color_needed or rng.random() < 0.4):
         thing = f"{event.color} {thing}"
     if event.kind == "pass" and event.side is None:
         templates = tuple(t for t in templates if "{side}" not in t)
-    return str(rng.choice(templates)).format(room=event.room, thing=thing, side=event.side)
+    return str(rng.choice(templates)).format(room=room, thing=thing, side=event.side)
 
 
 def realize(plan: RoutePlan, rng: np.random.Generator) -> str:
     """One English instruction for `plan` (sentences of one to three clauses)."""
     passes = [i for i, e in enumerate(plan.events) if e.kind == "pass"]
-    keep = set(rng.permutation(passes)[: int(rng.choice([0, 1, 1, MAX_PASSED]))].tolist()) if passes else set()
+    keep = set(rng.permutation(passes)[: int(rng.choice([0, 0, 1, 1, MAX_PASSED]))].tolist()) if passes else set()
     clauses = [_clause(e, rng) for i, e in enumerate(plan.events)
                if (e.kind != "pass" or i in keep) and not (e.kind == "turn" and e.turn[1] == "slight" and rng.random() < 0.5)]
-    if plan.events[-1].kind == "stop" and clauses[-1].startswith("stop") and rng.random() < 0.3:
+    if plan.events[-1].kind == "stop" and clauses[-1].startswith("stop") and rng.random() < 0.15:
         clauses[-1] += str(rng.choice(_FINISHERS))
     sentences, i = [], 0
     while i < len(clauses):
@@ -396,7 +418,7 @@ def realize(plan: RoutePlan, rng: np.random.Generator) -> str:
         text = group[0]
         for c in group[1:]:
             text += str(rng.choice(_JOINERS)) + c
-        if sentences and rng.random() < 0.2:
+        if sentences and rng.random() < 0.1:
             text = str(rng.choice(_OPENERS)) + text
         sentences.append(text[0].upper() + text[1:] + ".")
         i += size
@@ -422,15 +444,17 @@ def generate_instructions(scene, path: np.ndarray, start_heading: float, rng: np
 
 
 def template_words() -> set[str]:
-    """Every word the templates can produce (without the scene's room types, objects, colours)."""
+    """Every word the templates and synonyms can produce (besides the scene's room types,
+    object categories and colours)."""
     from waypoint_vln.data.vocab import tokenize
 
     words: set[str] = set()
     fill = {"room": "", "thing": "", "side": "left", "dir": "left"}
-    for group in (*_TEMPLATES.values(), _HALLWAY_THROUGH, _JOINERS, _OPENERS, _FINISHERS):
+    for group in (*_TEMPLATES.values(), *ROOM_SYNONYMS.values(), *OBJECT_SYNONYMS.values(),
+                  _HALLWAY_THROUGH, _JOINERS, _OPENERS, _FINISHERS):
         for t in group:
             words.update(tokenize(t.format(**fill)))
-    words.update(["right", "left", "on", "the", "with", "."])
+    words.update(["right", "left", "on", "the", "with", "other", "."])
     return words
 
 
