@@ -141,3 +141,20 @@ def test_float32_in_float32_out_and_mode():
 def test_invalid_parameters_raise(scale, lo, hi):
     with pytest.raises(ValueError):
         TruncatedNormal(torch.tensor(0.0), torch.tensor(scale), lo, hi)
+
+
+def _mp_cdf(z, a, b):
+    """Standard truncated-normal cdf at z on [a, b] (mpmath), mirrored in the right tail."""
+    if a > 0:
+        return (mp.ncdf(-a) - mp.ncdf(-z)) / (mp.ncdf(-a) - mp.ncdf(-b))
+    return (mp.ncdf(z) - mp.ncdf(a)) / (mp.ncdf(b) - mp.ncdf(a))
+
+
+@pytest.mark.parametrize("mu,sigma,lo,hi", EXTREME[:4])
+def test_icdf_accurate_far_outside(mu, sigma, lo, hi):
+    d = _tn(mu, sigma, lo, hi)
+    for p in (0.01, 0.5, 0.99):
+        x = d.icdf(torch.tensor(p, dtype=torch.float64)).item()
+        with mp.workdps(80):
+            a, b = (mp.mpf(lo) - mu) / sigma, (mp.mpf(hi) - mu) / sigma
+            assert float(_mp_cdf((mp.mpf(x) - mu) / sigma, a, b)) == pytest.approx(p, rel=1e-6)
