@@ -149,3 +149,11 @@ def test_paper_policy_loads_weights_from_config_paths(tmp_path, embeddings):
     assert torch.equal(policy.rgb_encoder.conv1.weight, torchvision_resnet18_state_dict(seed=3)["conv1.weight"])
     assert torch.equal(policy.depth_encoder.compression[0].weight, depth.compression[0].weight + 1)
     assert not any(p.requires_grad for p in policy.depth_encoder.parameters())
+
+
+def test_policy_from_checkpoint_needs_no_weight_files(tmp_path, embeddings):
+    config = paper_variant("hpn--", depth_size=128, rgb_weights=str(tmp_path / "gone.pth"), depth_weights=str(tmp_path / "gone2.pth"))
+    with pytest.raises(WeightFileError, match="gone.pth"):
+        WaypointPolicy(config, embeddings)
+    policy = WaypointPolicy(config, embeddings, load_pretrained=False)
+    assert policy.state_size > 0

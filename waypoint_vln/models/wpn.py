@@ -185,15 +185,15 @@ def batch_observations(observations: list[dict], device: torch.device | str = "c
     return {key: torch.as_tensor(np.stack([np.asarray(o[key]) for o in observations])).to(device) for key in observations[0]}
 
 
-def _build_encoders(config: ModelConfig) -> tuple[nn.Module, nn.Module]:
+def _build_encoders(config: ModelConfig, load_pretrained: bool) -> tuple[nn.Module, nn.Module]:
     if config.encoder == "compact":
         rgb = CompactEncoder("rgb", config.compact_channels, config.compact_patch)
         depth = CompactEncoder("depth", config.compact_channels, config.compact_patch)
     else:
         rgb, depth = ResNet18Encoder(), DDPPODepthEncoder(config.depth_size)
-        if config.rgb_weights:
+        if load_pretrained and config.rgb_weights:
             load_resnet18_weights(rgb, config.rgb_weights)
-        if config.depth_weights:
+        if load_pretrained and config.depth_weights:
             load_ddppo_depth_weights(depth, config.depth_weights)
     if config.freeze_encoders:
         freeze(rgb), freeze(depth)
@@ -201,13 +201,17 @@ def _build_encoders(config: ModelConfig) -> tuple[nn.Module, nn.Module]:
 
 
 class WaypointPolicy(nn.Module):
-    """WPN / HPN policy with value head. `embeddings` [V, 50]: the GloVe matrix (row 0 = PAD)."""
+    """WPN / HPN policy with value head. `embeddings` [V, 50]: the GloVe matrix (row 0 = PAD).
 
-    def __init__(self, config: ModelConfig, embeddings: Tensor | np.ndarray):
+    `load_pretrained`: read `config.rgb_weights` / `depth_weights` (set False when a checkpoint's
+    state dict will be loaded next, so the weight files need not exist on that machine).
+    """
+
+    def __init__(self, config: ModelConfig, embeddings: Tensor | np.ndarray, load_pretrained: bool = True):
         super().__init__()
         config.validate()
         self.config = config
-        self.rgb_encoder, self.depth_encoder = _build_encoders(config)
+        self.rgb_encoder, self.depth_encoder = _build_encoders(config, load_pretrained)
         cv, cd = self.rgb_encoder.out_channels, self.depth_encoder.out_channels
         self.rgb_channels, self.depth_channels = cv, cd
         self.instruction_encoder = InstructionEncoder(embeddings, config.instruction_hidden_size, config.freeze_embeddings)
