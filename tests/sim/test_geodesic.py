@@ -149,3 +149,38 @@ def test_bad_points_are_a_clear_error(room):
         oracle.distance_field([1.0, 2.0])
     with pytest.raises(ValueError, match="a must be"):
         oracle.geodesic_distance([[1.0, 2.0]], [0.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_paths_in_generated_houses_are_walkable(seed):
+    """Every segment of shortest paths between random points of a procedural house (many doors
+    and furniture corners) passes `segment_is_walkable`; lengths agree with the distance."""
+    from waypoint_vln.sim.procgen import generate_house
+
+    grid = WalkableGrid.from_mesh(generate_house(seed).mesh)
+    oracle = GeodesicOracle(grid)
+    rng = np.random.default_rng(seed)
+    for _ in range(15):
+        a, b = grid.sample_navigable_point(rng), grid.sample_navigable_point(rng)
+        path = oracle.shortest_path(a, b)
+        assert len(path) >= 2 and np.allclose(path[-1][[0, 2]], b[[0, 2]])
+        assert grid.segments_are_walkable(path[:-1], path[1:]).all()
+        assert all(grid.segment_is_walkable(p, q) for p, q in zip(path[:-1], path[1:], strict=True))
+        length = float(np.linalg.norm(np.diff(path[:, [0, 2]], axis=0), axis=1).sum())
+        distance = oracle.geodesic_distance(a, b)
+        assert abs(length - distance) <= 0.03 * distance + 2 * grid.cell
+
+
+def test_diagonal_corner_steps_go_round_the_blocked_side():
+    """A descent step between diagonal cell centres passes exactly through the shared corner;
+    when a side cell there is blocked the path must still pass `segment_is_walkable`."""
+    walkable = np.ones((9, 9), dtype=bool)
+    walkable[[0, -1]] = walkable[:, [0, -1]] = False
+    walkable[4, 5] = False                        # one blocked cell next to the diagonal
+    walkable[5, 4] = True
+    grid = WalkableGrid(0.05, (0.0, 0.0), walkable, np.zeros((9, 9)))
+    oracle = GeodesicOracle(grid)
+    for a, b in [((0.1, 0, 0.1), (0.35, 0, 0.35)), ((0.35, 0, 0.1), (0.1, 0, 0.35)), ((0.05, 0, 0.3), (0.3, 0, 0.05))]:
+        path = oracle.shortest_path(np.array(a), np.array(b))
+        assert len(path) >= 2
+        assert all(grid.segment_is_walkable(p, q) for p, q in zip(path[:-1], path[1:], strict=True))

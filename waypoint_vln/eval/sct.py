@@ -82,14 +82,14 @@ def turn_degrees(from_heading: np.ndarray, to_heading: np.ndarray) -> np.ndarray
 
 
 class CollisionMap:
-    """Fast vectorised queries on one `WalkableGrid` (x-z metres): the same cell rounding and
-    segment rule as `WalkableGrid.segment_is_walkable`, on arrays padded by one blocked cell."""
+    """Vectorised queries on one `WalkableGrid` in x-z metres: goal distances and straight-segment
+    walkability (`WalkableGrid.segments_are_walkable`, the project's one walkability rule)."""
 
     def __init__(self, grid, goal_distance: np.ndarray):
+        self.grid = grid
         self.cell = float(grid.cell)
         self.origin = np.asarray(grid.origin, dtype=np.float64)
         self.shape = grid.walkable.shape
-        self.walkable = np.pad(np.asarray(grid.walkable, dtype=bool), 1, constant_values=False)
         reachable = np.where(grid.walkable, goal_distance, np.inf)
         self.goal_distance = np.pad(reachable.astype(np.float64), 1, constant_values=np.inf)
 
@@ -101,36 +101,13 @@ class CollisionMap:
         rows = np.floor((xz[..., 1] - self.origin[1]) / self.cell + 0.5).astype(np.int64) + 1
         return self.goal_distance[np.clip(rows, 0, self.shape[0] + 1), np.clip(cols, 0, self.shape[1] + 1)]
 
-    def _sample_cells(self, starts: np.ndarray, end: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Padded cells [K, n] of the points `WalkableGrid.segment_is_walkable` samples on each
-        segment starts[k] -> end, with the same floating-point operations (so points exactly on
-        cell borders round the same way); shorter segments repeat their end point. Segments
-        between points on the grid stay inside its bounding box: no clipping needed."""
-        lengths = np.hypot(end[0] - starts[:, 0], end[1] - starts[:, 1])
-        counts = np.ceil(lengths / (self.cell / 4)).astype(np.int64) + 1
-        steps = np.arange(int(counts.max(initial=1)), dtype=np.float64)[None, :]
-        last = (counts - 1)[:, None]
-        t = np.where(steps >= last, 1.0, steps * (1.0 / np.maximum(last, 1)))  # np.linspace(0, 1, count)
-        x = starts[:, :1] + t * (end[0] - starts[:, :1])
-        z = starts[:, 1:] + t * (end[1] - starts[:, 1:])
-        cols = np.floor((x - self.origin[0]) / self.cell + 0.5).astype(np.int64) + 1
-        rows = np.floor((z - self.origin[1]) / self.cell + 0.5).astype(np.int64) + 1
-        return rows, cols
-
     def segments_free(self, starts: np.ndarray, end: np.ndarray) -> np.ndarray:
-        """bool[K]: `segment_is_walkable` of each segment starts[k] -> end (x-z points on the
-        grid), vectorised: every cell / 4 along the segment (both ends), no squeezing between
-        blocked cells that touch only at a corner."""
-        rows, cols = self._sample_cells(starts, end)
-        width = self.walkable.shape[1]
-        flat = self.walkable.ravel()
-        index = rows * width + cols
-        free = flat[index]
-        diagonal = (rows[:, 1:] != rows[:, :-1]) & (cols[:, 1:] != cols[:, :-1])
-        if diagonal.any():
-            sides = flat[rows[:, :-1] * width + cols[:, 1:]] | flat[index[:, 1:] - cols[:, 1:] + cols[:, :-1]]
-            free[:, 1:] &= ~diagonal | sides
-        return free.all(axis=1)
+        """bool[K]: whether each straight segment starts[k] -> end (x-z points [K, 2], [2]) is
+        walkable (`WalkableGrid.segments_are_walkable`)."""
+        starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
+        end = np.asarray(end, dtype=np.float64)
+        starts_3d = np.stack([starts[:, 0], np.zeros(len(starts)), starts[:, 1]], axis=1)
+        return self.grid.segments_are_walkable(starts_3d, np.array([end[0], 0.0, end[1]]))
 
 
 def _cheapest_free(collision: CollisionMap, starts: np.ndarray, end: np.ndarray, totals: np.ndarray, first: int = 8) -> int:

@@ -31,6 +31,7 @@ class GeodesicOracle:
         self.cache_size = int(cache_size)
         self._fields: OrderedDict[tuple[int, ...], np.ndarray] = OrderedDict()
         self._goal_keys: dict[bytes, tuple[int, ...]] = {}   # exact goal coordinates -> cells
+        self._descents: dict[tuple[int, ...], np.ndarray] = {}
 
     # ------------------------------------------------------------------ fields
     def distance_field(self, goals) -> np.ndarray:
@@ -39,6 +40,9 @@ class GeodesicOracle:
         `goals` is a point [3] or points [N, 3]; goals off the walkable area are snapped (up to
         MAX_SNAP_DISTANCE m) or ignored. No usable goal gives an all-inf field.
         """
+        return self._field(self._key(goals))
+
+    def _key(self, goals) -> tuple[int, ...]:
         points = _as_points(goals, "goals")
         raw = points.tobytes()
         key = self._goal_keys.get(raw)
@@ -47,7 +51,7 @@ class GeodesicOracle:
             if len(self._goal_keys) >= 4 * self.cache_size:
                 self._goal_keys.clear()
             self._goal_keys[raw] = key
-        return self._field(key)
+        return key
 
     def _goal_cells(self, points: np.ndarray) -> tuple[int, ...]:
         """Sorted flat indices of the walkable cells of goal `points` [N, 3] (snapped where needed)."""
@@ -76,8 +80,17 @@ class GeodesicOracle:
         field.setflags(write=False)
         self._fields[key] = field
         if len(self._fields) > self.cache_size:
-            self._fields.popitem(last=False)
+            evicted, _ = self._fields.popitem(last=False)
+            self._descents.pop(evicted, None)
         return field
+
+    def _descent(self, key: tuple[int, ...]) -> np.ndarray:
+        """The steepest-descent successor of every cell of the field of `key` (`_descent_steps`),
+        computed on first use and kept as long as the field is cached."""
+        steps = self._descents.get(key)
+        if steps is None:
+            steps = self._descents[key] = _descent_steps(self._field(key))
+        return steps
 
     def _compute_field(self, key: tuple[int, ...]) -> np.ndarray:
         import skfmm
@@ -122,9 +135,11 @@ class GeodesicOracle:
     def shortest_path(self, a, b) -> np.ndarray:
         """float64[N, 3] any-angle polyline from `a` to `b` (nearest of points b); [0, 3] if unreachable.
 
-        Steepest 8-neighbour descent of the goal's field, then line-of-sight shortcuts
-        (`segment_is_walkable`). Points off the walkable area are replaced by their snapped
-        position; y is the floor height at each vertex.
+        Steepest 8-neighbour descent of the goal's field through cell centres (a diagonal step
+        whose segment is not walkable gets the walkable side cell's centre inserted), then greedy
+        farthest-visible shortcuts. Every segment passes `WalkableGrid.segment_is_walkable`.
+        Points off the walkable area are replaced by their snapped position; y is the floor
+        height at each vertex.
         """
         grid = self.grid
         start = self._on_grid(_as_points(a, "a")[0])
@@ -132,17 +147,15 @@ class GeodesicOracle:
         empty = np.zeros((0, 3))
         if start is None or not goals:
             return empty
-        field = self.distance_field(np.array(goals))
+        key = self._key(np.array(goals))
         r, c = (int(v) for v in grid.world_to_cell(start))
-        if not math.isfinite(field[r, c]):
+        if not math.isfinite(self._field(key)[r, c]):
             return empty
-        cells = _descend(field, r, c)
-        end_row, end_col = cells[-1]
-        goal_cells = np.stack(grid.world_to_cell(np.array(goals)), -1)
-        goal = goals[int(np.argmin(np.abs(goal_cells - [end_row, end_col]).sum(1)))]
-        centres = grid.cell_to_world(np.array([rc[0] for rc in cells]), np.array([rc[1] for rc in cells]))
-        points = np.vstack([start[None], centres[1:-1], goal[None]]) if len(cells) > 1 else np.stack([start, goal])
-        return _shortcut(grid, points)
+        cells = _descend(self._descent(key), r * grid.shape[1] + c, grid.shape)
+        points = _walkable_chain(grid, start, cells, np.array(goals))
+        path = _shortcut(grid, points)
+        path[:, 1] = grid.cell_to_world(*grid.world_to_cell(path))[:, 1]
+        return path
 
 
 def _as_points(value, name: str) -> np.ndarray:
@@ -171,37 +184,106 @@ def _lookup(grid: WalkableGrid, field: np.ndarray, point: np.ndarray) -> float:
     return float(field[r, c])
 
 
-def _descend(field: np.ndarray, r: int, c: int) -> list[tuple[int, int]]:
-    """Cells of the steepest 8-neighbour descent (drop per metre) from (r, c) to a field minimum."""
+def _descent_steps(field: np.ndarray) -> np.ndarray:
+    """int64[rows * cols]: flat index of the 8-neighbour with the steepest drop per metre below
+    each cell of `field` (-1 at a minimum or unreachable cell). Never a diagonal step between
+    two unreachable corner cells; ties go to the first neighbour in `_NEIGHBOURS` order."""
     rows, cols = field.shape
-    cells = [(r, c)]
-    for _ in range(field.size):
-        best, best_slope = None, 0.0
-        here = field[r, c]
+    padded = np.pad(field, 1, constant_values=np.inf)
+    finite = np.isfinite(padded)
+    here = field
+    best_slope = np.zeros(field.shape, dtype=field.dtype)
+    best = np.full(field.shape, -1, dtype=np.int64)
+    flat = np.arange(rows * cols, dtype=np.int64).reshape(rows, cols)
+    with np.errstate(invalid="ignore"):
         for dr, dc in _NEIGHBOURS:
-            nr, nc = r + dr, c + dc
-            if 0 <= nr < rows and 0 <= nc < cols:
-                if dr and dc and not (math.isfinite(field[nr, c]) or math.isfinite(field[r, nc])):
-                    continue   # never squeeze between two blocked corner cells
-                slope = (here - field[nr, nc]) / (1.4142135623730951 if dr and dc else 1.0)
-                if slope > best_slope:
-                    best, best_slope = (nr, nc), slope
-        if best is None:
+            there = padded[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols]
+            slope = (here - there) / (np.float32(1.4142135623730951) if dr and dc else np.float32(1.0))
+            better = slope > best_slope   # False for nan (inf - inf) and -inf (unreachable neighbour)
+            if dr and dc:
+                better &= finite[1 + dr:1 + dr + rows, 1:1 + cols] | finite[1:1 + rows, 1 + dc:1 + dc + cols]
+            best_slope = np.where(better, slope, best_slope)
+            best = np.where(better, flat + (dr * cols + dc), best)
+    return best.ravel()
+
+
+def _descend(steps: np.ndarray, start: int, shape: tuple[int, int]) -> np.ndarray:
+    """int64[n, 2] (row, col) cells of the steepest descent from flat cell `start` to a minimum."""
+    cells = [start]
+    for _ in range(steps.size):
+        nxt = int(steps[cells[-1]])
+        if nxt < 0:
             break
-        r, c = best
-        cells.append(best)
-    return cells
+        cells.append(nxt)
+    return np.stack(np.unravel_index(np.array(cells), shape), -1)
+
+
+def _walkable_chain(grid: WalkableGrid, start: np.ndarray, cells: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """float64[M, 3]: start, the centres of the descent `cells` [n, 2], then the goal nearest to
+    the last cell; every consecutive segment walkable (`segments_are_walkable`).
+
+    Start and goal lie in the first and last cell, so their segments to those centres stay in
+    one cell. A diagonal centre-to-centre step passes exactly through a cell corner, where
+    rounding may pick a blocked side cell: those steps go via the centre of a walkable side cell
+    (the descent never steps diagonally between two blocked ones). A goal in another cell than
+    the last (several goals) is appended only when its segment is walkable.
+    """
+    centres = grid.cell_to_world(cells[:, 0], cells[:, 1])
+    if len(cells) > 1:
+        blocked = np.flatnonzero(~grid.segments_are_walkable(centres[:-1], centres[1:]))
+        before, after = cells[blocked], cells[blocked + 1]
+        use_a = grid.walkable[before[:, 0], after[:, 1]]
+        side_rows = np.where(use_a, before[:, 0], after[:, 0])
+        side_cols = np.where(use_a, after[:, 1], before[:, 1])
+        centres = np.insert(centres, blocked + 1, grid.cell_to_world(side_rows, side_cols), axis=0)
+    end = cells[-1]
+    goal_cells = np.stack(grid.world_to_cell(goals), -1)
+    nearest = int(np.argmin(np.abs(goal_cells - end).sum(1)))
+    goal = goals[nearest]
+    chain = [start[None], centres]
+    if np.array_equal(goal_cells[nearest], end) or grid.segment_is_walkable(centres[-1], goal):
+        chain.append(goal[None])
+    return np.vstack(chain)
 
 
 def _shortcut(grid: WalkableGrid, points: np.ndarray) -> np.ndarray:
-    """String-pull a polyline: keep a vertex only where the straight segment past it is blocked."""
-    kept = [points[0]]
-    anchor = 0
-    for j in range(1, len(points) - 1):
-        if not grid.segment_is_walkable(points[anchor], points[j + 1]):
-            kept.append(points[j])
-            anchor = j
-    kept.append(points[-1])
-    path = np.array(kept)
-    path[:, 1] = grid.cell_to_world(*grid.world_to_cell(path))[:, 1]
-    return path
+    """Greedy farthest-visible shortcutting of a polyline whose consecutive segments are walkable.
+
+    From each kept vertex i the next kept vertex is the farthest j with a walkable segment i -> j
+    found by vectorised checks: offsets 1, 2, 4, ... (and the last vertex), then up to 16 evenly
+    spaced candidates between the last visible and the first blocked offset, repeated until they
+    are adjacent (visibility along a path is nearly always a prefix, so this finds the first
+    blocked vertex; any chosen segment is checked, so the result is always walkable).
+    """
+    last = len(points) - 1
+    kept = [0]
+    while kept[-1] < last:
+        kept.append(_farthest_visible(grid, points, kept[-1]))
+    return points[kept].copy()
+
+
+def _farthest_visible(grid: WalkableGrid, points: np.ndarray, i: int) -> int:
+    span = len(points) - 1 - i
+    offsets = np.unique(np.append(2 ** np.arange(int(math.log2(span)) + 1), span))
+    visible = _visible_from(grid, points, i, i + offsets)
+    if visible.all():
+        return i + span
+    first_blocked = int(np.argmin(visible))
+    if first_blocked == 0:
+        return i + 1   # not reached: consecutive segments are walkable by construction
+    lo, hi = i + int(offsets[first_blocked - 1]), i + int(offsets[first_blocked])
+    while hi - lo > 1:
+        candidates = np.unique(np.linspace(lo, hi, min(hi - lo + 1, 18)).round().astype(np.int64))[1:-1]
+        visible = _visible_from(grid, points, i, candidates)
+        if visible.all():
+            lo = int(candidates[-1])
+        else:
+            k = int(np.argmin(visible))
+            lo, hi = (int(candidates[k - 1]) if k else lo), int(candidates[k])
+    return lo
+
+
+def _visible_from(grid: WalkableGrid, points: np.ndarray, i: int, targets: np.ndarray) -> np.ndarray:
+    """bool[len(targets)]: segments points[i] -> points[targets] walkable (sampled from i on, as
+    the path is checked and walked)."""
+    return grid.segments_are_walkable(np.repeat(points[i:i + 1], len(targets), axis=0), points[targets])

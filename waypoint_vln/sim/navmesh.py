@@ -69,6 +69,7 @@ class WalkableGrid:
         self._nearest_walkable: np.ndarray | None = None
         self._boundary_normals: np.ndarray | None = None
         self._island_cells: dict[int, np.ndarray] = {}
+        self._padded: np.ndarray | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -216,15 +217,31 @@ class WalkableGrid:
     def steps_are_walkable(self, points) -> np.ndarray:
         """bool[N] for consecutive points [N, 3] at most one cell apart: point i is walkable and
         (for i > 0) reachable from point i - 1 without passing between two blocked cells that
-        touch only at a corner (a diagonal move needs one of the two side cells walkable)."""
-        rows, cols = self.world_to_cell(points)
-        free = self.is_navigable(points)
-        if len(free) > 1:
-            diagonal = (rows[1:] != rows[:-1]) & (cols[1:] != cols[:-1])
-            side_a = self.is_navigable_cell(rows[:-1], cols[1:])
-            side_b = self.is_navigable_cell(rows[1:], cols[:-1])
-            free[1:] &= ~diagonal | side_a | side_b
+        touch only at a corner (a diagonal move needs one of the two side cells walkable).
+
+        This is the one walkability predicate of the project: `move_forward` applies it to its
+        sub-steps, `segments_are_walkable` to points sampled along straight segments."""
+        return self._chain_free(*self.world_to_cell(points))
+
+    def _chain_free(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """`steps_are_walkable` on cell indices [..., n]: chains run along the last axis."""
+        padded = self._padded_walkable()
+        # Off the grid -> the blocked border (maximum/minimum: np.clip's checks cost more here).
+        rows = np.minimum(np.maximum(rows + 1, 0), padded.shape[0] - 1)
+        cols = np.minimum(np.maximum(cols + 1, 0), padded.shape[1] - 1)
+        free = padded[rows, cols]
+        if free.ndim and free.shape[-1] > 1:
+            diagonal = (rows[..., 1:] != rows[..., :-1]) & (cols[..., 1:] != cols[..., :-1])
+            if diagonal.any():
+                sides = padded[rows[..., :-1], cols[..., 1:]] | padded[rows[..., 1:], cols[..., :-1]]
+                free[..., 1:] &= ~diagonal | sides
         return free
+
+    def _padded_walkable(self) -> np.ndarray:
+        """`walkable` with one blocked cell added on every side (cell [r, c] at [r + 1, c + 1])."""
+        if self._padded is None:
+            self._padded = np.pad(self.walkable, 1, constant_values=False)
+        return self._padded
 
     def is_navigable_cell(self, rows, cols) -> np.ndarray:
         """bool array: cell (rows, cols) lies in the grid and is walkable."""
@@ -235,17 +252,31 @@ class WalkableGrid:
         return result
 
     def segment_is_walkable(self, a, b) -> bool:
-        """Whether every cell along the straight (x, z) segment a -> b is walkable.
+        """Whether the straight (x, z) segment a -> b is walkable (`segments_are_walkable`)."""
+        a = np.asarray(a, dtype=np.float64).reshape(1, 3)
+        b = np.asarray(b, dtype=np.float64).reshape(1, 3)
+        return bool(self.segments_are_walkable(a, b)[0])
 
-        Checked at points every cell / 4 along the segment (both ends included) with
-        `steps_are_walkable` (no squeezing between corner-touching blocked cells).
+    def segments_are_walkable(self, starts, ends) -> np.ndarray:
+        """bool[K]: whether each straight (x, z) segment starts[k] -> ends[k] is walkable.
+
+        `starts` [K, 3]; `ends` [K, 3] or one point [3] shared by all. Each segment is checked at
+        points every cell / 4 along it (both ends included) with `steps_are_walkable`, so it is
+        free when every point is walkable and no step squeezes between corner-touching blocked
+        cells. y is ignored. Vectorised over segments (shorter ones repeat their end point).
         """
-        a = np.asarray(a, dtype=np.float64).reshape(3)
-        b = np.asarray(b, dtype=np.float64).reshape(3)
-        length = math.hypot(b[0] - a[0], b[2] - a[2])
-        count = int(math.ceil(length / (self.cell / 4))) + 1
-        t = np.linspace(0.0, 1.0, count)[:, None]
-        return bool(np.all(self.steps_are_walkable(a + t * (b - a))))
+        starts = np.asarray(starts, dtype=np.float64).reshape(-1, 3)
+        ends = np.asarray(ends, dtype=np.float64)
+        dx, dz = ends[..., 0] - starts[:, 0], ends[..., 2] - starts[:, 2]
+        counts = np.ceil(np.hypot(dx, dz) / (self.cell / 4)).astype(np.int64) + 1
+        last = (counts - 1)[:, None]
+        steps = np.arange(int(counts.max(initial=1)), dtype=np.float64)[None, :]
+        t = np.where(steps >= last, 1.0, steps / np.maximum(last, 1))
+        x = starts[:, :1] + t * dx[:, None]
+        z = starts[:, 2:] + t * dz[:, None]
+        cols = np.floor((x - self.origin[0]) / self.cell + 0.5).astype(np.int64)
+        rows = np.floor((z - self.origin[1]) / self.cell + 0.5).astype(np.int64)
+        return self._chain_free(rows, cols).all(axis=-1)
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:
