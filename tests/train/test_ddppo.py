@@ -115,3 +115,42 @@ def test_two_gloo_ranks_keep_identical_parameters(tmp_path):
 def test_preemption_never_triggers_alone(fraction):
     tr = _trainer(3, cfg=PPOConfig(sync_fraction=fraction, num_mini_batches=2))
     assert tr.collect() == 16
+
+
+def test_episode_tracker_sums_reward_terms_and_computes_spl():
+    from types import SimpleNamespace
+
+    from waypoint_vln.train.ddppo import EpisodeTracker
+
+    tr = EpisodeTracker(1)
+    tr.start([{"distance_to_goal": 4.0}])
+    step = {"reward_success": 0.0, "reward_progress": 1.5, "reward_slack": -0.2}
+    tr.record([1.3], [False], [step])
+    final = {"reward_success": 2.5, "reward_progress": 0.0, "reward_slack": -0.05, "success": True,
+             "trajectory": SimpleNamespace(path_length=5.0)}
+    tr.record([2.45], [True], [{"final_info": final, "distance_to_goal": 7.0}])
+    sums, count = tr.pop_sums()
+    assert count == 1
+    assert sums["return"] == pytest.approx(3.75) and sums["steps"] == 2
+    assert sums["reward_progress"] == pytest.approx(1.5) and sums["reward_slack"] == pytest.approx(-0.25)
+    assert sums["reward_success"] == 2.5 and sums["success"] == 1.0
+    assert sums["spl"] == pytest.approx(4.0 / 5.0)
+    assert tr.start_distance == [7.0]  # the next episode's d0 comes from the auto-reset info
+
+
+@pytest.mark.slow
+def test_ppo_run_on_the_tiny_benchmark_checkpoints_and_resumes(tiny_data, tmp_path):
+    from waypoint_vln.train.checkpoint import load_checkpoint
+    from waypoint_vln.train.ddppo import PPORun
+
+    from .conftest import small_config
+
+    over = ("train.algorithm=ppo", "ppo.num_updates=2", "ppo.rollout_steps=4", "ppo.num_mini_batches=2",
+            "train.eval_interval=0", "train.checkpoint_interval=1", "train.eval_episodes=1")
+    run = PPORun(small_config(tiny_data, tmp_path, *over), progress=False)
+    assert run.run() == tmp_path / "best.pt"
+    ckpt = load_checkpoint(tmp_path / "latest.pt")
+    assert ckpt["trainer"] == "ppo" and ckpt["counters"]["update"] == 2 and ckpt["counters"]["env_steps"] == 16
+    longer = PPORun(small_config(tiny_data, tmp_path, *over[:1], "ppo.num_updates=3", *over[2:]), progress=False)
+    with pytest.raises(Exception, match=r"ppo\.num_updates: 2 -> 3"):
+        longer.run(resume=True)

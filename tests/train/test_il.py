@@ -167,16 +167,42 @@ def test_resume_into_a_different_config_names_the_keys(tiny_data, tmp_path):
 
 @pytest.mark.slow
 def test_il_overfits_a_handful_of_training_episodes(tiny_data, tmp_path):
-    """DAgger on 3 training episodes: the policy's mode then succeeds on all of them (SR 1.0)."""
-    cfg = small_config(tiny_data, tmp_path, "train.split_episodes=3", "train.eval_split=train",
-                       "train.eval_episodes=3", "train.num_envs=3", "train.eval_interval=20",
-                       "train.checkpoint_interval=0", "il.mode=dagger", "il.iterations=6", "il.beta=1.0",
-                       "il.beta_decay=0.5", "il.epochs_per_iteration=40", "il.batch_episodes=3", "il.lr=3e-3",
-                       "model.hidden_size=64")
+    """Teacher forcing on 3 training episodes (WPN D/D, so the mode can match the labels exactly)
+    until the policy's mode succeeds on all of them: training SR 1.0 (about 125 steps here)."""
+    from waypoint_vln.train.driver import evaluate_policy
+
+    cfg = small_config(tiny_data, tmp_path, "train.split_episodes=3", "train.num_envs=3", "il.mode=teacher_forcing",
+                       "il.batch_episodes=3", "il.lr=3e-3", "model.hidden_size=64", "model.offset=discrete")
     trainer = ILTrainer(cfg, progress=False)
-    best = trainer.run()
-    assert trainer.best["spl"] > 0.0
+    envs = make_envs(cfg, "train", 3)
+    assert len(envs[0].episodes) == 3
+    ids = [e.episode_id for e in envs[0].episodes]
+    paths = collect_round(cfg, envs, trainer.policy, 0, tmp_path / "data", torch.device("cpu"))
+    metrics = {}
+    for step in range(400):
+        trainer.gradient_step(paths)
+        if step % 25 == 24:
+            metrics = evaluate_policy(trainer.policy, envs, ids)
+            if metrics["success"] == 1.0:
+                break
+    assert metrics["success"] == 1.0, metrics
+
+
+def test_sigterm_saves_a_checkpoint_and_returns(tiny_data, tmp_path):
+    import os
+    import signal
+
     from waypoint_vln.train.checkpoint import load_checkpoint
 
-    assert load_checkpoint(best)["metrics"]["best_spl"] == trainer.best["spl"]
-    assert trainer.best["success"] == 1.0, trainer.best
+    def terminate(trainer: ILTrainer) -> None:
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    cfg = small_config(tiny_data, tmp_path, "il.mode=teacher_forcing", "il.episodes_per_iteration=2",
+                       "il.batch_episodes=1", "il.epochs_per_iteration=3", "train.checkpoint_interval=0")
+    trainer = ILTrainer(cfg, progress=False, on_batch=terminate)
+    assert trainer.run() == tmp_path / "latest.pt"
+    assert trainer.stop.signal_name == "SIGTERM"
+    ckpt = load_checkpoint(tmp_path / "latest.pt")
+    assert ckpt["counters"]["gradient_steps"] == 1
+    assert ckpt["data"]["position"] == {"round": 0, "collected": True, "epoch": 0, "batch": 1}
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL or callable(signal.getsignal(signal.SIGTERM))
