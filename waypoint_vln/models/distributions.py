@@ -110,13 +110,15 @@ class TruncatedNormal:
     a = (low - loc) / scale, b = (high - loc) / scale, where scipy itself is accurate.
     """
 
-    def __init__(self, loc: Tensor, scale: Tensor, low: Tensor | float, high: Tensor | float):
+    def __init__(self, loc: Tensor, scale: Tensor, low: Tensor | float, high: Tensor | float, validate: bool = True):
         loc = torch.as_tensor(loc)
         self.dtype = loc.dtype if loc.is_floating_point() else torch.get_default_dtype()
         loc, scale, low, high = torch.broadcast_tensors(
             *(torch.as_tensor(t, dtype=self.dtype, device=loc.device) for t in (loc, scale, low, high))
         )
         self.loc, self.scale, self.low, self.high = loc, scale, low, high
+        if not validate:  # parameters taken from an already validated distribution
+            return
         if not bool(torch.all(scale > 0)):
             raise ValueError("TruncatedNormal: scale must be > 0 everywhere")
         if not bool(torch.all(torch.isfinite(low) & torch.isfinite(high) & (low < high))):
@@ -211,10 +213,10 @@ class TruncatedNormal:
         # Phi(x) = Phi(alpha) + p Z  (accurate where x <= 0) or, by symmetry,
         # Phi(-x) = Phi(-beta) + (1 - p) Z  (accurate where x > 0).
         log_left = torch.logaddexp(torch.special.log_ndtr(self._alpha), torch.log(p) + self._log_z)
-        x_left = _ndtri_exp(log_left)
         log_right = torch.logaddexp(torch.special.log_ndtr(-self._beta), torch.log1p(-p) + self._log_z)
-        x_right = -_ndtri_exp(log_right)
-        z = torch.where(x_left <= 0, x_left, x_right)
+        left = log_left <= -_LOG_2  # Phi(x) <= 1/2, i.e. x <= 0: solve the first form
+        z = _ndtri_exp(torch.where(left, log_left, log_right))
+        z = torch.where(left, z, -z)
         z = torch.minimum(torch.maximum(z, self._alpha), self._beta)
         return self._out(self._loc + self._scale * z)
 
@@ -304,7 +306,7 @@ class TruncatedNormal:
     def at(self, index: Tensor) -> TruncatedNormal:
         """Select `index[n]` along the last batch dimension -> batch shape [N]."""
         idx = index.long().unsqueeze(-1)
-        return TruncatedNormal(*(t.gather(-1, idx).squeeze(-1) for t in (self.loc, self.scale, self.low, self.high)))
+        return TruncatedNormal(*(t.gather(-1, idx).squeeze(-1) for t in (self.loc, self.scale, self.low, self.high)), validate=False)
 
 
 class BinnedCategorical:
