@@ -143,8 +143,29 @@ def test_continuous_navigator_records_one_rotation_and_translation(open_sim):
     traj = info["trajectory"]
     assert traj.commands[0] == MotionCommand("rotate", pytest.approx(30.0))
     assert traj.commands[1].kind == "translate" and traj.commands[1].amount == pytest.approx(2.0, abs=1e-6)
-    assert len(traj.positions) == 3 and traj.actions == []
+    # Reset pose, pose after the rotation, then the translation every 0.25 m (8 poses for 2 m).
+    assert len(traj.positions) == 2 + 8 and len(traj.headings) == len(traj.positions) and traj.actions == []
     np.testing.assert_allclose(traj.waypoints[0]["target"], traj.positions[-1], atol=1e-6)
+    moved = np.asarray(traj.positions[1:])
+    steps = np.linalg.norm(np.diff(moved, axis=0), axis=1)
+    assert steps.max() <= 0.25 + 1e-9 and steps.min() > 0.2
+    assert traj.path_length == pytest.approx(2.0, abs=1e-6)   # collinear: TL unchanged
+    along, total = moved[1:] - moved[0], moved[-1] - moved[0]
+    np.testing.assert_allclose(along[:, 0] * total[2] - along[:, 2] * total[0], 0.0, atol=1e-9)
+
+
+def test_continuous_navigator_records_sliding_and_blocked_moves(open_sim):
+    env = make_env(open_sim, worlds.env_config(allow_sliding=True))
+    env.reset(options={"episode_id": 1})
+    for theta in np.linspace(-math.pi, math.pi, 7, endpoint=False):
+        before = len(env.trajectory.positions)
+        _, _, _, _, info = env.step(WaypointAction.from_polar(4.0, float(theta)))
+        traj = info["trajectory"]
+        poses = np.asarray(traj.positions[before:])   # after the rotation, then along the move
+        assert len(poses) >= 2 and len(traj.positions) == len(traj.headings)
+        assert np.all(np.linalg.norm(np.diff(poses, axis=0), axis=1) <= 0.25 + 1e-9)
+        np.testing.assert_allclose(poses[-1], env.sim.state.position)
+        assert all(env.sim.grid.is_navigable(poses))
 
 
 def test_lowlevel_env_actions_limit_and_commands(open_sim):
@@ -196,3 +217,29 @@ def test_a_start_off_the_walkable_area_names_the_episode(open_sim):
     env = make_env(open_sim, episodes=[outside])
     with pytest.raises(ValueError, match="episode 77 .*start_position"):
         env.reset()
+
+
+class _NoRenderSim:
+    """A simulator wrapper whose `observe` fails: proves a blind env never renders."""
+
+    def __init__(self, sim):
+        self._sim = sim
+
+    def __getattr__(self, name):
+        return getattr(self._sim, name)
+
+    def observe(self):
+        raise AssertionError("render=False env called sim.observe()")
+
+
+@pytest.mark.parametrize("env_class", [WaypointNavEnv, LowLevelNavEnv])
+def test_render_off_leaves_out_rgb_and_depth(open_sim, env_class):
+    env = make_env(_NoRenderSim(open_sim), worlds.env_config(render=False), env_class=env_class)
+    obs, _ = env.reset(options={"episode_id": 1})
+    assert set(obs) == {"instruction", "angle_features", "prev_action", "prev_frame"}
+    action = WaypointAction.from_polar(1.0, 0.0) if env_class is WaypointNavEnv else MOVE_FORWARD
+    obs, _, _, _, info = env.step(action)
+    assert "rgb" not in obs and "depth" not in obs and info["distance_to_goal"] < 5.0
+    rendered, _ = make_env(open_sim, env_class=env_class).reset(options={"episode_id": 1})
+    for key in obs:   # everything else is what the rendering env returns
+        assert rendered[key].dtype == obs[key].dtype and rendered[key].shape == obs[key].shape

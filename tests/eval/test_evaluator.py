@@ -104,3 +104,26 @@ def test_worker_setup_error_stops_the_run(mini_data, tmp_path):
     split = load_split(mini_data, "val_unseen")
     with pytest.raises(RuntimeError, match="no such checkpoint"):
         evaluate(_broken_agent, split, tmp_path, EvalConfig(compute_sct=False), workers=2, progress=False)
+
+
+def test_blind_agents_get_an_env_without_rendering(mini_data, monkeypatch):
+    from waypoint_vln.agents.base import needs_observations
+    from waypoint_vln.eval.evaluator import _EpisodeRunner
+    from waypoint_vln.sim.simulator import Simulator
+
+    for name in ("oracle-cn", "oracle-dn", "oracle-lowlevel", "random", "forward"):
+        assert not needs_observations(builtin_agent(name)[0]())
+    assert needs_observations(object())   # undeclared (learned agents): rendering on
+    assert EvalConfig().rgb_size == EvalConfig().depth_size == 48   # the EnvConfig default
+
+    def fail(self):
+        raise AssertionError("a blind agent's env rendered a panorama")
+
+    monkeypatch.setattr(Simulator, "observe", fail)
+    split = load_split(mini_data, "val_unseen")
+    factory, navigator = builtin_agent("forward")
+    runner = _EpisodeRunner(factory, split.episodes[:1], split.scenes_dir, split.ground_truth,
+                            EvalConfig(navigator=navigator, compute_sct=False), None)
+    assert runner.env.config.render is False
+    record = runner.run(str(split.episodes[0].episode_id))
+    assert record["metrics"]["path_length"] > 0

@@ -8,10 +8,12 @@ import numpy as np
 import pytest
 
 from waypoint_vln.sim.agent import (
+    SUBSTEP_CELLS,
     AgentState,
     forward_vector,
     heading_to_quaternion,
     move_forward,
+    move_forward_path,
     quaternion_to_heading,
     turn,
     wrap_angle,
@@ -150,3 +152,25 @@ def test_ten_thousand_random_moves_never_leave_the_walkable_area(furnished_grid,
 def test_non_finite_distance_is_a_clear_error(room_grid):
     with pytest.raises(ValueError, match="distance"):
         move_forward(room_grid, AgentState([0, 0, 0], 0.0), math.nan, False)
+
+
+@pytest.mark.parametrize("sliding", [False, True])
+def test_move_forward_path_lists_the_sub_steps_taken(furnished_grid, sliding):
+    rng = np.random.default_rng(4)
+    blocked = 0
+    for _ in range(200):
+        state = AgentState(furnished_grid.sample_navigable_point(rng), float(rng.uniform(-math.pi, math.pi)))
+        distance = float(rng.uniform(0.1, 4.0))
+        end, collided, visited = move_forward_path(furnished_grid, state, distance, sliding)
+        same_end, same_collided = move_forward(furnished_grid, state, distance, sliding)
+        np.testing.assert_array_equal(end.position, same_end.position)
+        assert collided == same_collided and end.heading == state.heading
+        np.testing.assert_allclose(visited[0][[0, 2]], state.position[[0, 2]])
+        np.testing.assert_array_equal(visited[-1], end.position)
+        steps = np.linalg.norm(np.diff(visited[:, [0, 2]], axis=0), axis=1)
+        assert np.all(steps <= furnished_grid.cell * SUBSTEP_CELLS + 1e-9)
+        assert furnished_grid.steps_are_walkable(visited).all()
+        if not collided:
+            assert len(visited) == math.ceil(distance / (furnished_grid.cell * SUBSTEP_CELLS)) + 1
+        blocked += collided
+    assert blocked > 0

@@ -17,10 +17,20 @@ class Agent(Protocol):
     must not read privileged state (`env.sim`, `env.episode` goals) from `env`; oracles may.
     `act(observations)` returns a `WaypointAction` (waypoint agents) or a low-level action id
     0..3 (low-level agents) for the observation dict returned by the env's last reset/step.
+    `needs_observations`: whether `act` reads the panorama (`rgb` / `depth`). True for learned
+    agents (the default, also for agents that do not declare it: `needs_observations(agent)`);
+    blind agents (oracles, random, forward-only) set False and the evaluator then builds its env
+    with `EnvConfig(render=False)`, whose observations have no `rgb` / `depth` keys.
     """
 
     action_space: Literal["waypoint", "lowlevel"]
+    needs_observations: bool = True
 
     def reset(self, episode: Episode, env: Any) -> None: ...
 
     def act(self, observations: dict) -> WaypointAction | int: ...
+
+
+def needs_observations(agent: Any) -> bool:
+    """Whether `agent` reads the rendered panorama (its `needs_observations`, True when undeclared)."""
+    return bool(getattr(agent, "needs_observations", True))

@@ -30,6 +30,7 @@ class RandomWaypointAgent:
     """Uniformly random waypoints (see module docstring)."""
 
     action_space: Literal["waypoint", "lowlevel"] = "waypoint"
+    needs_observations: bool = False   # blind: never reads rgb / depth
 
     def __init__(self, seed: int = 0, stop_probability: float = 0.05, min_r: float = 0.25, max_r: float = 4.0) -> None:
         if not 0.0 <= stop_probability <= 1.0:
@@ -57,6 +58,7 @@ class ForwardOnlyAgent:
     """Straight-ahead waypoints, then STOP (see module docstring)."""
 
     action_space: Literal["waypoint", "lowlevel"] = "waypoint"
+    needs_observations: bool = False   # blind: never reads rgb / depth
 
     def __init__(self, step: float = 1.0, total_distance: float = 9.25) -> None:
         if not step > 0 or not total_distance >= 0:

@@ -48,6 +48,7 @@ class OracleWaypointAgent:
     """Expert waypoints for `WaypointNavEnv` with navigator `navigator` ("cn" or "dn")."""
 
     action_space: Literal["waypoint", "lowlevel"] = "waypoint"
+    needs_observations: bool = False   # blind: never reads rgb / depth
 
     def __init__(self, navigator: str = "cn", expert: ExpertConfig | None = None) -> None:
         if navigator not in ("cn", "dn"):
@@ -74,6 +75,7 @@ class OracleLowLevelAgent:
     """Greedy descent of the goal's geodesic distance field with VLN-CE actions (`LowLevelNavEnv`)."""
 
     action_space: Literal["waypoint", "lowlevel"] = "lowlevel"
+    needs_observations: bool = False   # blind: never reads rgb / depth
 
     def __init__(self, stop_distance: float = 0.5, keep_heading_margin: float = 0.02) -> None:
         self.stop_distance = stop_distance

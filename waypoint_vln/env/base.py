@@ -58,6 +58,9 @@ class EnvConfig:
     the env builds use it; one from `sim_factory` must render at this size."""
     depth_size: int = 48
     """Side of each square depth frame (pixels; 48 = the models' CPU default, paper: 256)."""
+    render: bool = True
+    """Render the panorama every reset / step. False (blind agents: oracles, baselines) leaves
+    `rgb` and `depth` out of the observations and never builds a renderer."""
     instruction_length: int = 200
     """Token ids per instruction (padded with 0 / truncated)."""
     dn_arrival_tolerance: float = 0.13
@@ -237,15 +240,16 @@ class NavEnvBase:
         return tokens
 
     def _observe(self) -> dict:
-        frames = self.sim.observe()
-        return {
-            "rgb": frames["rgb"],
-            "depth": frames["depth"],
+        observations = {
             "instruction": self._tokens.copy(),
             "angle_features": ANGLE_FEATURES.copy(),
             "prev_action": self._prev_action.copy(),
             "prev_frame": np.array(self._prev_frame, dtype=np.int64),
         }
+        if self.config.render:
+            frames = self.sim.observe()
+            observations = {"rgb": frames["rgb"], "depth": frames["depth"], **observations}
+        return observations
 
     def _reset_previous_action(self) -> None:
         self._prev_action = np.zeros(4, dtype=np.float32)

@@ -2,7 +2,9 @@
 
 `ContinuousNavigator` (CN): one rotation by theta, then one straight translation of r metres
 (stopping at obstacles, or sliding when `allow_sliding`). Records one rotate and one translate
-command per waypoint.
+command per waypoint, the pose after the rotation, and poses along the translation at most
+`TRACE_SPACING_M` (0.25 m) apart, taken from the motion's own sub-steps, ending at the final pose
+(so metrics see the positions passed mid-move; without sliding they are collinear).
 
 `DiscreteNavigator` (DN): VLN-CE actions (MOVE_FORWARD 0.25 m, TURN_LEFT / TURN_RIGHT 15 deg).
 It works in the frame of the pose where the waypoint was given and assumes free space: it
@@ -32,12 +34,15 @@ from waypoint_vln.env.actions import (
     wrap_angle,
 )
 from waypoint_vln.env.records import Trajectory
+from waypoint_vln.sim import agent as motion
 
 if TYPE_CHECKING:
     from waypoint_vln.sim.simulator import Simulator
 
 _NUM_HEADINGS = round(2 * math.pi / TURN_STEP_RAD)  # 24
 _HEADING_ANGLES = np.arange(_NUM_HEADINGS) * TURN_STEP_RAD
+TRACE_SPACING_M = FORWARD_STEP_M
+"""Most metres between consecutive recorded positions along a continuous-navigator translation."""
 _STEPS = FORWARD_STEP_M * np.stack([np.cos(_HEADING_ANGLES), np.sin(_HEADING_ANGLES)], axis=1)
 """The 0.25 m step along each 15-deg heading, in the navigator's local 2-D frame (x ahead, y left)."""
 
@@ -71,17 +76,37 @@ class ContinuousNavigator:
         self.allow_sliding = allow_sliding
 
     def execute(self, sim: Simulator, action: WaypointAction, trajectory: Trajectory, budget: int | None = None) -> bool:
-        """Carry out the waypoint; returns whether the translation collided. `budget` is unused."""
+        """Carry out the waypoint; returns whether the translation collided. `budget` is unused.
+
+        The translation is `sim.agent.move_forward_path` on `sim.grid` from `sim.state` (what
+        `Simulator.move_forward` runs), applied with `sim.set_state`, so its sub-steps can be recorded."""
         theta = wrap_angle(action.theta)
         sim.turn(theta)
         trajectory.add_rotation(math.degrees(theta), merge=False)
         trajectory.add_pose(sim.state.position, sim.state.heading)
         start = np.asarray(sim.state.position, dtype=np.float64)
-        collided = bool(sim.move_forward(float(action.r), self.allow_sliding))
+        end, collided, visited = motion.move_forward_path(sim.grid, sim.state, float(action.r), self.allow_sliding)
+        sim.set_state(end.position, end.heading)
         trajectory.add_translation(float(np.linalg.norm(np.asarray(sim.state.position) - start)))
-        trajectory.add_pose(sim.state.position, sim.state.heading)
+        for position in _trace(visited):
+            trajectory.add_pose(position, sim.state.heading)
         trajectory.collisions += int(collided)
-        return collided
+        return bool(collided)
+
+
+def _trace(visited: np.ndarray) -> np.ndarray:
+    """The positions to record of a translation's sub-step positions `visited` [K, 3] (start
+    first): every k-th one, k as large as keeps them at most TRACE_SPACING_M apart along the
+    motion, and always the last (the final position; the start alone when it did not move)."""
+    count = len(visited) - 1
+    if count < 1:
+        return visited[-1:]
+    longest = float(np.linalg.norm(np.diff(visited[:, [0, 2]], axis=0), axis=1).max())
+    k = max(1, int(TRACE_SPACING_M / longest + 1e-9)) if longest > 0 else count
+    picks = list(range(k, count + 1, k))
+    if not picks or picks[-1] != count:
+        picks.append(count)
+    return visited[picks]
 
 
 class DiscreteNavigator:

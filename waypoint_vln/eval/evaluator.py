@@ -3,7 +3,7 @@
 `evaluate(agent_factory, split, out_dir, config, workers)` runs every episode exactly once with
 `workers` processes. Each worker builds one agent (`agent_factory()`, a picklable callable) and one
 env (`WaypointNavEnv` with `config.navigator` for "waypoint" agents, `LowLevelNavEnv` for
-"lowlevel" ones); an episode's result depends only on the episode, so 1 and N workers give
+"lowlevel" ones; rendering off for agents with `needs_observations = False`); an episode's result depends only on the episode, so 1 and N workers give
 identical files (deterministic agents reseed per episode or carry no state across episodes).
 
 Run directory:
@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from waypoint_vln.agents.base import needs_observations
+from waypoint_vln.env.base import EnvConfig
 from waypoint_vln.eval.metrics import DTW_METHODS, SUCCESS_DISTANCE, episode_metrics, path_length
 from waypoint_vln.eval.motion_model import MotionModel, execution_time
 from waypoint_vln.eval.sct import RRTStarConfig, minimal_time, sct
@@ -62,10 +64,11 @@ class EvalConfig:
     """Navigator of the waypoint env: "cn" (continuous) or "dn" (discrete); unused for low-level agents."""
     allow_sliding: bool = True
     """Slide along obstacles (VLN-CE evaluates with sliding on)."""
-    rgb_size: int = 64
-    """Side of each RGB frame (pixels); must match what a learned agent was trained with."""
-    depth_size: int = 64
-    """Side of each depth frame (pixels)."""
+    rgb_size: int = EnvConfig.rgb_size
+    """Side of each RGB frame (pixels; default: `EnvConfig`'s, 48); must match what a learned
+    agent was trained with."""
+    depth_size: int = EnvConfig.depth_size
+    """Side of each depth frame (pixels; default: `EnvConfig`'s, 48)."""
     max_waypoint_steps: int = 200
     max_lowlevel_steps: int = 500
     dtw_method: str = "exact"
@@ -135,8 +138,6 @@ class _EpisodeRunner:
     """One worker's agent, env, motion model and ground truth."""
 
     def __init__(self, agent_factory, episodes, scenes_dir, ground_truth, config: EvalConfig, sct_cache):
-        from waypoint_vln.env.base import EnvConfig
-
         self.agent = agent_factory()
         self.episodes = {str(e.episode_id): e for e in episodes}
         self.ground_truth = ground_truth
@@ -147,7 +148,7 @@ class _EpisodeRunner:
         env_config = EnvConfig(
             navigator=config.navigator, allow_sliding=config.allow_sliding, rgb_size=config.rgb_size,
             depth_size=config.depth_size, max_waypoint_steps=config.max_waypoint_steps,
-            max_lowlevel_steps=config.max_lowlevel_steps,
+            max_lowlevel_steps=config.max_lowlevel_steps, render=needs_observations(self.agent),
         )
         if self.agent.action_space == "waypoint":
             from waypoint_vln.env.waypoint_env import WaypointNavEnv as env_class

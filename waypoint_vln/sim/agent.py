@@ -85,8 +85,18 @@ def move_forward(grid: WalkableGrid, state: AgentState, distance: float,
     replaced by its component along the obstacle boundary (the step minus its part into the
     wall, else its x or z component alone), so the agent glides along walls. `collided` is True
     when any sub-step was blocked. A start off the walkable area is snapped first. The result is
-    always on the walkable area; y follows the floor.
+    always on the walkable area; y follows the floor. `move_forward_path` also returns the
+    positions passed.
     """
+    end, collided, _ = move_forward_path(grid, state, distance, allow_sliding)
+    return end, collided
+
+
+def move_forward_path(grid: WalkableGrid, state: AgentState, distance: float,
+                      allow_sliding: bool) -> tuple[AgentState, bool, np.ndarray]:
+    """`move_forward`, also returning the positions float64[K, 3] the agent occupied: the
+    (snapped) start, then the end of every sub-step taken (at most cell / 2 apart, y = floor of
+    each cell); the last one is the final position. Sub-steps after a stop are not listed."""
     if not math.isfinite(distance):
         raise ValueError(f"distance must be finite metres, got {distance}")
     position = np.array(state.position, dtype=np.float64)
@@ -97,23 +107,24 @@ def move_forward(grid: WalkableGrid, state: AgentState, distance: float,
     path = position + np.arange(0, count + 1)[:, None] * step
     free = grid.steps_are_walkable(path)[1:]
     blocked = int(np.argmin(free)) if not free.all() else count
-    position = path[blocked].copy()
+    visited = path[:blocked + 1]
     collided = blocked < count
     if collided and allow_sliding:
-        position = _slide_remaining(grid, position, step, count - blocked)
-    rows, cols = grid.world_to_cell(position)
-    position[1] = grid.floor_y[rows, cols]
-    return AgentState(position, state.heading), collided
+        visited = np.vstack([visited, _slide_remaining(grid, path[blocked], step, count - blocked)])
+    rows, cols = grid.world_to_cell(visited)
+    visited[:, 1] = grid.floor_y[rows, cols]
+    return AgentState(visited[-1], state.heading), collided, visited
 
 
 def _slide_remaining(grid: WalkableGrid, position: np.ndarray, step: np.ndarray, steps: int) -> np.ndarray:
-    """Take `steps` sub-steps of `step` from `position`, sliding each blocked one along the wall."""
+    """Take `steps` sub-steps of `step` from `position`, sliding each blocked one along the wall;
+    returns the positions float64[k, 3] after each sub-step taken (k <= steps; y unchanged)."""
     walkable, normals = grid.walkable, grid.boundary_normals
     rows, cols = walkable.shape
     ox, oz, inv = grid.origin[0], grid.origin[1], 1.0 / grid.cell
     x, z = float(position[0]), float(position[2])
     sx, sz = float(step[0]), float(step[2])
-
+    taken: list[tuple[float, float]] = []
     def cell(px: float, pz: float) -> tuple[int, int] | None:
         r, c = math.floor((pz - oz) * inv + 0.5), math.floor((px - ox) * inv + 0.5)
         return (r, c) if 0 <= r < rows and 0 <= c < cols else None
@@ -129,6 +140,7 @@ def _slide_remaining(grid: WalkableGrid, position: np.ndarray, step: np.ndarray,
     for _ in range(steps):
         if free(x + sx, z + sz):
             x, z = x + sx, z + sz
+            taken.append((x, z))
             continue
         options = [(sx, 0.0), (0.0, sz)]
         rc = cell(x + sx, z + sz) or cell(x, z)
@@ -142,7 +154,11 @@ def _slide_remaining(grid: WalkableGrid, position: np.ndarray, step: np.ndarray,
         for dx, dz in options:
             if dx * sx + dz * sz > 1e-12 and free(x + dx, z + dz):
                 x, z = x + dx, z + dz
+                taken.append((x, z))
                 break
         else:
             break
-    return np.array([x, position[1], z])
+    out = np.full((len(taken), 3), float(position[1]))
+    if taken:
+        out[:, [0, 2]] = taken
+    return out
