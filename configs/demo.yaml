@@ -27,7 +27,6 @@ train:
   eval_split: val_unseen
   eval_interval: 5
   checkpoint_interval: 5
-  torch_threads: 2
 il:
   mode: dagger
   iterations: 3

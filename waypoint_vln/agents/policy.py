@@ -31,7 +31,7 @@ def load_policy(checkpoint: str | Path, device: str = "cpu"):
     ckpt = load_checkpoint(checkpoint, map_location=device)
     model_cfg = ModelConfig(**ckpt["config"]["model"])
     embeddings = torch.zeros(int(ckpt["vocab_size"]), ckpt["model"]["instruction_encoder.embedding.weight"].shape[1])
-    policy = WaypointPolicy(model_cfg, embeddings)
+    policy = WaypointPolicy(model_cfg, embeddings, load_pretrained=False)
     policy.load_state_dict(ckpt["model"])
     return policy.to(device).eval(), ckpt
 

@@ -74,8 +74,26 @@ def _ppo(cfg, updates: int) -> dict:
             "ppo_update_s": update_s / updates, "ppo_updates": updates, "ppo_num_envs": envs.num_envs}
 
 
+TORCH_THREADS = 1
+"""torch intra-op threads while measuring: one, because the panorama renderer already uses both
+cores' worth of threads and torch's own threads oversubscribe them (up to 8x slower measured here)."""
+
+
 def run(quick: bool = False) -> dict:
     """Generate the tiny benchmark in a temp dir, then time IL and PPO (see the module docstring)."""
+    import torch
+
+    previous_threads = torch.get_num_threads()
+    torch.set_num_threads(TORCH_THREADS)
+    try:
+        result = _measure(quick)
+    finally:
+        torch.set_num_threads(previous_threads)
+    result["peak_memory_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return result
+
+
+def _measure(quick: bool) -> dict:
     import torch
 
     from waypoint_vln.data.benchmark import generate_benchmark
@@ -86,5 +104,4 @@ def run(quick: bool = False) -> dict:
         result = {"torch_threads": torch.get_num_threads()}
         result.update(_il(_config(data, Path(tmp) / "il", 8), episodes=8 if quick else 16, steps=2 if quick else 10))
         result.update(_ppo(_config(data, Path(tmp) / "ppo", 8), updates=1 if quick else 4))
-    result["peak_memory_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     return result

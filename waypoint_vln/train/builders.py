@@ -16,16 +16,9 @@ from waypoint_vln.models.wpn import ModelConfig, WaypointPolicy
 from waypoint_vln.train.config import ExperimentConfig
 
 
-def build_policy(model: ModelConfig, split: Split | None = None, vocab_size: int | None = None) -> WaypointPolicy:
-    """A fresh policy; GloVe rows from `split.vocab`, or zeros of `vocab_size` rows when the weights
-    come from a checkpoint anyway (the embedding matrix is part of the state dict)."""
-    if split is not None:
-        embeddings = torch.as_tensor(glove_matrix(split.vocab))
-    elif vocab_size is not None:
-        embeddings = torch.zeros(vocab_size, 50)
-    else:
-        raise ValueError("build_policy: give the split (for its vocabulary) or vocab_size")
-    return WaypointPolicy(model, embeddings)
+def build_policy(model: ModelConfig, split: Split) -> WaypointPolicy:
+    """A fresh policy with the GloVe rows of `split.vocab` (and the encoders' pretrained weights)."""
+    return WaypointPolicy(model, torch.as_tensor(glove_matrix(split.vocab)))
 
 
 def embedding_rows(policy: WaypointPolicy) -> int:

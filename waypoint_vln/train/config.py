@@ -44,8 +44,10 @@ class TrainConfig:
     """Initialise the model weights from this checkpoint (e.g. IL before PPO fine-tuning); '' = scratch."""
     device: str = "cpu"
     """`cpu`, `cuda` or `auto` (cuda when available); DD-PPO ranks use cuda:<local rank>."""
-    torch_threads: int = 0
-    """torch.set_num_threads per process; 0 leaves torch's default."""
+    torch_threads: int = 1
+    """torch.set_num_threads per process; 0 leaves torch's default. One by default: the renderer
+    already keeps the cores busy and more torch threads oversubscribe them (8-20x slower measured
+    on 2 shared cores); raise it on GPU-less many-core machines."""
 
     def validate(self) -> None:
         if self.algorithm not in ("il", "ppo"):
