@@ -25,13 +25,13 @@ train:
   algorithm: il
   num_envs: 4
   eval_split: val_unseen
-  eval_interval: 5
-  checkpoint_interval: 5
+  eval_interval: 25
+  checkpoint_interval: 25
 il:
   mode: dagger
   iterations: 3
-  epochs_per_iteration: 5
+  epochs_per_iteration: 25
   beta: 1.0
   beta_decay: 0.5
   batch_episodes: 4
-  lr: 0.001
+  lr: 0.002
