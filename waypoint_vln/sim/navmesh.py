@@ -221,20 +221,29 @@ class WalkableGrid:
 
         This is the one walkability predicate of the project: `move_forward` applies it to its
         sub-steps, `segments_are_walkable` to points sampled along straight segments."""
-        return self._chain_free(*self.world_to_cell(points))
+        rows, cols = self.world_to_cell(points)
+        if rows.ndim == 0:
+            return self._chains_free(rows.reshape(1, 1) + 1, cols.reshape(1, 1) + 1).reshape(())
+        return self._chains_free((rows + 1).reshape(1, -1), (cols + 1).reshape(1, -1)).reshape(rows.shape)
 
-    def _chain_free(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """`steps_are_walkable` on cell indices [..., n]: chains run along the last axis."""
+    def _chains_free(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """`steps_are_walkable` of chains of **padded** cell indices [K, n] (cell [r, c] is
+        [r + 1, c + 1]; chains run along axis 1); indices off the padded grid count as blocked."""
         padded = self._padded_walkable()
-        # Off the grid -> the blocked border (maximum/minimum: np.clip's checks cost more here).
-        rows = np.minimum(np.maximum(rows + 1, 0), padded.shape[0] - 1)
-        cols = np.minimum(np.maximum(cols + 1, 0), padded.shape[1] - 1)
-        free = padded[rows, cols]
-        if free.ndim and free.shape[-1] > 1:
-            diagonal = (rows[..., 1:] != rows[..., :-1]) & (cols[..., 1:] != cols[..., :-1])
-            if diagonal.any():
-                sides = padded[rows[..., :-1], cols[..., 1:]] | padded[rows[..., 1:], cols[..., :-1]]
-                free[..., 1:] &= ~diagonal | sides
+        height, width = padded.shape
+        if rows.size and (rows.min() < 0 or rows.max() >= height or cols.min() < 0 or cols.max() >= width):
+            rows, cols = np.clip(rows, 0, height - 1), np.clip(cols, 0, width - 1)   # the blocked border
+        flat = padded.ravel()
+        index = rows * width + cols
+        free = flat[index]
+        if free.shape[1] > 1:
+            diagonal = (rows[:, 1:] != rows[:, :-1]) & (cols[:, 1:] != cols[:, :-1])
+            k, i = np.nonzero(diagonal)   # step i -> i + 1 of chain k changes row and column
+            if k.size:
+                before, after = index[k, i], index[k, i + 1]
+                col_before, col_after = cols[k, i], cols[k, i + 1]
+                sides = flat[before - col_before + col_after] | flat[after - col_after + col_before]
+                free[k, i + 1] &= sides
         return free
 
     def _padded_walkable(self) -> np.ndarray:
@@ -267,16 +276,15 @@ class WalkableGrid:
         """
         starts = np.asarray(starts, dtype=np.float64).reshape(-1, 3)
         ends = np.asarray(ends, dtype=np.float64)
+        inv = 1.0 / self.cell
         dx, dz = ends[..., 0] - starts[:, 0], ends[..., 2] - starts[:, 2]
-        counts = np.ceil(np.hypot(dx, dz) / (self.cell / 4)).astype(np.int64) + 1
-        last = (counts - 1)[:, None]
-        steps = np.arange(int(counts.max(initial=1)), dtype=np.float64)[None, :]
-        t = np.where(steps >= last, 1.0, steps / np.maximum(last, 1))
-        x = starts[:, :1] + t * dx[:, None]
-        z = starts[:, 2:] + t * dz[:, None]
-        cols = np.floor((x - self.origin[0]) / self.cell + 0.5).astype(np.int64)
-        rows = np.floor((z - self.origin[1]) / self.cell + 0.5).astype(np.int64)
-        return self._chain_free(rows, cols).all(axis=-1)
+        counts = np.ceil(np.hypot(dx, dz) * (4.0 * inv)).astype(np.int64) + 1
+        last = np.maximum(counts - 1, 1)[:, None]
+        t = np.minimum(np.arange(int(counts.max(initial=1)), dtype=np.float64)[None, :] / last, 1.0)
+        # padded cell indices (world_to_cell + 1) of the sample points, in fractional cells
+        cols = np.floor(((starts[:, 0] - self.origin[0]) * inv + 1.5)[:, None] + t * (dx * inv)[:, None])
+        rows = np.floor(((starts[:, 2] - self.origin[1]) * inv + 1.5)[:, None] + t * (dz * inv)[:, None])
+        return self._chains_free(rows.astype(np.int64), cols.astype(np.int64)).all(axis=1)
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:
