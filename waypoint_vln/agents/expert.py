@@ -73,13 +73,16 @@ def walkable_rays(grid: WalkableGrid, position, headings: np.ndarray, length: fl
     position = np.asarray(position, dtype=np.float64).reshape(3)
     count = max(1, math.ceil(length / spacing))
     distances = np.minimum(np.arange(1, count + 1) * spacing, length)
-    directions = np.stack([-np.sin(headings), np.zeros_like(headings), -np.cos(headings)], axis=1)
-    points = position + distances[None, :, None] * directions[:, None, :]
-    # One chain per ray starting at the agent; the flat call's cross-ray transitions only touch
-    # each chain's first element (the agent itself), which is dropped.
-    chains = np.concatenate([np.broadcast_to(position, (len(headings), 1, 3)), points], axis=1)
+    # One chain per ray starting at the agent, built per coordinate (a broadcast over a last
+    # axis of 3 is ~5x slower); the flat call's cross-ray transitions only touch each chain's
+    # first element (the agent itself), which is dropped.
+    chains = np.empty((len(headings), count + 1, 3))
+    chains[:, 0] = position
+    chains[:, 1:, 0] = position[0] - np.outer(np.sin(headings), distances)
+    chains[:, 1:, 1] = position[1]
+    chains[:, 1:, 2] = position[2] - np.outer(np.cos(headings), distances)
     steps = grid.steps_are_walkable(chains.reshape(-1, 3)).reshape(len(headings), count + 1)[:, 1:]
-    return points, np.logical_and.accumulate(steps, axis=1)
+    return chains[:, 1:], np.logical_and.accumulate(steps, axis=1)
 
 
 _PATH_SLACK_CELLS = 0.75
