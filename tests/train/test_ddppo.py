@@ -154,3 +154,36 @@ def test_ppo_run_on_the_tiny_benchmark_checkpoints_and_resumes(tiny_data, tmp_pa
     longer = PPORun(small_config(tiny_data, tmp_path, *over[:1], "ppo.num_updates=3", *over[2:]), progress=False)
     with pytest.raises(Exception, match=r"ppo\.num_updates: 2 -> 3"):
         longer.run(resume=True)
+
+
+@pytest.mark.parametrize("frozen", [False, True])
+def test_waypoint_policy_update_pass_reproduces_its_rollout(tiny_data, tmp_path, frozen):
+    """Real env + WPN through WaypointActorCritic: the batched update pass (forward_sequence over
+    the stored rollout, with its done masks) gives the rollout's log-probs and values; with frozen
+    encoders the rollout holds feature maps, not images."""
+    from waypoint_vln.data.episodes import load_split
+    from waypoint_vln.env.vector import SyncVectorEnv
+    from waypoint_vln.train.actor_critic import WaypointActorCritic
+    from waypoint_vln.train.builders import build_policy, env_factories
+
+    from .conftest import small_config
+
+    cfg = small_config(tiny_data, tmp_path, "train.algorithm=ppo", "ppo.rollout_steps=6", "ppo.num_mini_batches=1",
+                       "env.max_waypoint_steps=3", f"model.freeze_encoders={frozen}")
+    torch.manual_seed(0)
+    policy = build_policy(cfg.model, load_split(cfg.data_dir, "train", check=False))
+    ac = WaypointActorCritic(policy, "cpu", store_features=True, generator=torch.Generator().manual_seed(0))
+    envs = SyncVectorEnv(env_factories(cfg, "train", 0, 2))
+    tr = PPOTrainer(cfg.ppo, ac, envs, DistributedContext())
+    tr.collect()
+    st = tr.storage
+    assert ("rgb_features" in st.observations) == frozen and ("rgb" in st.observations) != frozen
+    assert (st.masks[1:7] == 0).any()  # episodes of <= 3 steps end inside the rollout
+    st.compute_returns(torch.zeros(2), 0.99, 0.95, normalize=False)
+    (mb,) = list(st.mini_batches(1, torch.Generator().manual_seed(0)))
+    perm = torch.randperm(2, generator=torch.Generator().manual_seed(0))
+    ev = ac.evaluate(mb)
+    torch.testing.assert_close(ev.log_probs, st.log_probs[:6, perm].reshape(-1), rtol=1e-4, atol=1e-4)
+    torch.testing.assert_close(ev.values, st.values[:6, perm].reshape(-1), rtol=1e-4, atol=1e-4)
+    assert set(ev.entropies) == {"pano", "offset", "distance"}
+    envs.close()

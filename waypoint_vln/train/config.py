@@ -23,7 +23,8 @@ class TrainConfig:
     num_envs: int = 4
     """Environments per process (rank); the paper uses 4 per GPU worker."""
     vector_workers: int = 0
-    """Worker processes for those envs; 0 steps them in the training process."""
+    """PPO: worker processes for those envs (0 steps them in the training process). IL collects
+    in-process (the expert needs each env's simulator)."""
     split: str = "train"
     """Split the agent is trained on."""
     split_episodes: int = 0

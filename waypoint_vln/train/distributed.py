@@ -119,15 +119,6 @@ def gather_objects(obj: Any, ctx: DistributedContext) -> list[Any]:
     return out
 
 
-def scatter_object(objs: list[Any] | None, ctx: DistributedContext) -> Any:
-    """Rank r receives objs[r] from rank 0 (objs is ignored on other ranks)."""
-    if not ctx.distributed:
-        return objs[0]
-    out: list[Any] = [None]
-    dist.scatter_object_list(out, objs if ctx.is_main else None, src=0)
-    return out[0]
-
-
 def barrier(ctx: DistributedContext) -> None:
     if ctx.distributed:
         dist.barrier()
