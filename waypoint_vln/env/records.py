@@ -35,7 +35,8 @@ class Trajectory:
     """The record of one episode.
 
     positions / headings: the pose after reset and after every low-level motion (a rotation or a
-    translation), world metres / radians. actions: low-level action ids executed (discrete
+    translation), world metres / radians; continuous-navigator translations also add the poses
+    passed along them, at most 0.25 m apart (`env.navigators.TRACE_SPACING_M`). actions: low-level action ids executed (discrete
     navigator, low-level env; empty for the continuous navigator; STOP is not included).
     waypoints: one dict per waypoint step {r, theta, frame, offset, target: [x, y, z]}.
     commands: executed `MotionCommand`s. stopped: the agent called STOP. collisions: number of
