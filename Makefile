@@ -29,8 +29,16 @@ test: $(STAMP) chromium
 test-slow: $(STAMP) chromium
 	$(PY) -m pytest -q -m slow
 
+# The main job on the built-in benchmark: generate `tiny`, train a small WPN by imitation learning,
+# evaluate it and the shortest-path oracle on val_unseen, print the table, write the HTML report.
 demo: $(STAMP)
-	$(PY) -m waypoint_vln.demo --out $(DEMO_DIR)
+	$(CLI) data generate --profile tiny --out $(DEMO_DIR)/data
+	$(CLI) scene show $(DEMO_DIR)/data/scenes/procgen/$$(ls $(DEMO_DIR)/data/scenes/procgen | head -n 1)/$$(ls $(DEMO_DIR)/data/scenes/procgen | head -n 1).glb --out $(DEMO_DIR)/house.png
+	$(CLI) train --config configs/demo.yaml --set data_dir=$(DEMO_DIR)/data --set out_dir=$(DEMO_DIR)/train
+	$(CLI) eval --agent oracle-cn --data $(DEMO_DIR)/data --split val_unseen --workers 2 --out $(DEMO_DIR)/eval/oracle-cn
+	$(CLI) eval --checkpoint $(DEMO_DIR)/train/best.pt --navigator cn --data $(DEMO_DIR)/data --split val_unseen --workers 2 --out $(DEMO_DIR)/eval/wpn-dc --report
+	$(CLI) eval --compare $(DEMO_DIR)/eval/oracle-cn $(DEMO_DIR)/eval/wpn-dc
+	@echo "report: $(DEMO_DIR)/eval/wpn-dc/report/index.html   house picture: $(DEMO_DIR)/house.png"
 
 bench: $(STAMP)
 	$(CLI) bench all --json-dir bench_results

@@ -43,3 +43,22 @@ def test_variant_names_round_trip():
         assert cfg.kind == ("hpn" if name.startswith("hpn") else "wpn")
     paper = paper_variant("hpn-c")
     assert (paper.encoder, paper.rgb_size, paper.depth_size, paper.freeze_encoders) == ("resnet", 224, 256, True)
+
+
+def test_repeated_instructions_encode_like_distinct_rows():
+    """Rows repeated in a batch (one instruction per step of a sequence) are encoded once; the
+    result equals encoding every row on its own, values and gradients."""
+    torch.manual_seed(0)
+    embeddings = torch.randn(30, 6)
+    enc = InstructionEncoder(embeddings, hidden_size=5, freeze=False)
+    rows = torch.tensor([[3, 4, 5, 0, 0], [7, 8, 0, 0, 0], [3, 4, 5, 0, 0], [7, 8, 0, 0, 0], [9, 0, 0, 0, 0]])
+    states, mask = enc(rows)
+    for i, row in enumerate(rows):
+        single, single_mask = enc(row.unsqueeze(0))
+        width = single.shape[1]
+        assert torch.allclose(states[i, :width], single[0], atol=1e-6)
+        assert torch.equal(mask[i, :width], single_mask[0])
+        assert not mask[i, width:].any()
+    states.sum().backward()
+    assert enc.lstm_forward.weight_ih_l0.grad is not None
+    assert torch.isfinite(enc.lstm_forward.weight_ih_l0.grad).all()

@@ -28,7 +28,7 @@ class InstructionEncoder(nn.Module):
     """tokens int64 [N, L] -> (states float [N, L', 2 * hidden_size], mask bool [N, L']).
 
     L' is the longest instruction in the batch (padding beyond it is dropped); mask is True at
-    real tokens. `embeddings` [V, E] (row 0 = PAD) initialises the embedding table, frozen
+    real tokens. Identical rows are encoded once. `embeddings` [V, E] (row 0 = PAD) initialises the embedding table, frozen
     when `freeze` (the paper uses fixed GloVe vectors).
     """
 
@@ -48,6 +48,15 @@ class InstructionEncoder(nn.Module):
         tokens = tokens.long()
         if bool((tokens < 0).any()) or bool((tokens >= self.embedding.num_embeddings).any()):
             raise ValueError(f"instruction: token ids must lie in [0, {self.embedding.num_embeddings}) (the vocabulary of the embedding matrix)")
+        # A rollout or teacher-forced sequence repeats each episode's instruction at every step:
+        # encode each distinct row once and scatter the states back (exact: rows are independent).
+        unique_tokens, inverse = torch.unique(tokens, dim=0, return_inverse=True)
+        if unique_tokens.shape[0] < tokens.shape[0]:
+            states, mask = self._encode(unique_tokens)
+            return states[inverse], mask[inverse]
+        return self._encode(tokens)
+
+    def _encode(self, tokens: Tensor) -> tuple[Tensor, Tensor]:
         lengths = instruction_lengths(tokens)
         longest = int(lengths.max())
         positions = torch.arange(longest, device=tokens.device).unsqueeze(0)
