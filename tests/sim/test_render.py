@@ -170,7 +170,10 @@ def test_sim_benchmark_smoke():
 
     result = run(quick=True)
     for key in ("pano_per_s_64", "pano_per_s_paper", "raw_embree_s_per_pano_64", "render_s_per_pano_64",
-                "render_over_raw_64", "geodesic_field_ms", "geodesic_queries_per_s"):
+                "render_over_raw_64", "raw_embree_s_per_pano_paper", "render_over_raw_paper",
+                "geodesic_field_ms", "geodesic_queries_per_s"):
         assert result[key] > 0, key
     assert result["render_over_raw_64"] == pytest.approx(
         result["render_s_per_pano_64"] / result["raw_embree_s_per_pano_64"])
+    assert result["render_over_raw_paper"] == pytest.approx(
+        1.0 / result["pano_per_s_paper"] / result["raw_embree_s_per_pano_paper"])

@@ -1,8 +1,9 @@
 """`waypoint-vln bench sim`: rendering and geodesic speed (fields defined in docs/sim.md).
 
 Rendering is measured on procedural house seed 0 at random navigable poses (fixed seed), with 2
-render threads; the raw Embree baseline casts exactly the rays of the same poses with the same
-thread split, its directions and origins prepared outside the timer, interleaved with the renders.
+render threads; the raw Embree baseline casts exactly the rays and queries of the same poses with
+the same thread split, its directions and origins prepared outside the timer, interleaved with
+the renders (at 64 px and at paper scale).
 """
 
 from __future__ import annotations
@@ -25,33 +26,36 @@ def _poses(grid, n: int, rng: np.random.Generator) -> list[tuple[np.ndarray, flo
     return [(grid.sample_navigable_point(rng), float(rng.uniform(-math.pi, math.pi))) for _ in range(n)]
 
 
-def _time_render(renderer, poses) -> float:
-    """Seconds per panorama, after one warm-up render."""
-    renderer.render(*poses[0])
-    start = time.perf_counter()
-    for position, heading in poses:
-        renderer.render(position, heading)
-    return (time.perf_counter() - start) / len(poses)
+def _raw_casts(renderer) -> list[tuple[tuple[int, int], dict]]:
+    """The casts `renderer.render` makes, as (ray layout size, `EmbreeScene.run` keywords): one
+    full-output cast when RGB and depth share a size, else hit ids for RGB (full output when
+    textured) and distances for depth."""
+    if renderer.rgb_size == renderer.depth_size:
+        return [(renderer.rgb_size, {"output": 1})]
+    rgb_query = {"output": 1} if renderer.scene.is_textured else {"query": "INTERSECT"}
+    return [(renderer.rgb_size, rgb_query), (renderer.depth_size, {"query": "DISTANCE"})]
 
 
 def _time_render_and_raw(renderer, poses) -> tuple[float, float]:
     """(render, bare Embree) seconds per panorama over the same poses, interleaved pose by pose
     so that load changes on a shared machine affect both alike. Bare Embree: `EmbreeScene.run`
-    over exactly the renderer's rays with the same split across threads, its directions and
-    origins prepared outside the timer."""
-    size = renderer.rgb_size
-    per_frame = size[0] * size[1]
-    bounds = np.linspace(0, 12, THREADS + 1).round().astype(int) * per_frame
+    over exactly the renderer's rays and queries (`_raw_casts`) with the same split across
+    threads (frames in `THREADS` blocks per cast), directions and origins prepared outside the timer."""
+    bounds = np.linspace(0, 12, THREADS + 1).round().astype(int)
     embree = renderer.embree
     render_s = raw_s = 0.0
     with ThreadPoolExecutor(THREADS) as pool:
         for k, (position, heading) in enumerate([poses[0], *poses]):
-            directions = renderer.directions(size, heading)
-            origins = np.empty_like(directions)
-            origins[:] = renderer.camera_origin(position)
-            chunks = [(origins[a:b], directions[a:b]) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+            chunks = []
+            for size, query in _raw_casts(renderer):
+                per_frame = size[0] * size[1]
+                directions = renderer.directions(size, heading)
+                origins = np.empty_like(directions)
+                origins[:] = renderer.camera_origin(position)
+                chunks += [(origins[a * per_frame:b * per_frame], directions[a * per_frame:b * per_frame], query)
+                           for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
             start = time.perf_counter()
-            list(pool.map(lambda od: embree.run(od[0], od[1], output=1), chunks))
+            list(pool.map(lambda c: embree.run(c[0], c[1], **c[2]), chunks))
             middle = time.perf_counter()
             renderer.render(position, heading)
             end = time.perf_counter()
@@ -111,7 +115,7 @@ def run(quick: bool = False) -> dict:
         small.close()
     paper = PanoramaRenderer(scene, PAPER_RGB, PAPER_DEPTH, threads=THREADS)
     try:
-        paper_s = _time_render(paper, poses[: 3 if quick else 20])
+        paper_s, paper_raw_s = _time_render_and_raw(paper, poses[: 3 if quick else 20])
     finally:
         paper.close()
     field_ms, queries_per_s = _time_geodesic(quick, rng)
@@ -122,6 +126,8 @@ def run(quick: bool = False) -> dict:
         "render_over_raw_64": render_s / raw_s,
         "raw_embree_mrays_per_s_64": 12 * 64 * 64 / raw_s / 1e6,
         "pano_per_s_paper": 1.0 / paper_s,
+        "raw_embree_s_per_pano_paper": paper_raw_s,
+        "render_over_raw_paper": paper_s / paper_raw_s,
         "geodesic_field_ms": field_ms,
         "geodesic_queries_per_s": queries_per_s,
         "scene_triangles": int(len(scene.mesh.faces)),
