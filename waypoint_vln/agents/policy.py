@@ -44,6 +44,7 @@ class PolicyAgent:
     """
 
     action_space: Literal["waypoint", "lowlevel"] = "waypoint"
+    needs_observations: bool = True  # it acts on the rendered panorama
 
     def __init__(self, policy, navigator: str, instruction: str = "given", device: str = "cpu"):
         self.policy, self.navigator, self.instruction, self.device = policy, navigator, instruction, device
