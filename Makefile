@@ -31,6 +31,7 @@ test-slow: $(STAMP) chromium
 # The main job on the built-in benchmark: generate `tiny`, train a small WPN by imitation learning,
 # evaluate it and the shortest-path oracle on val_unseen, print the table, write the HTML report.
 demo: $(STAMP)
+	rm -rf $(DEMO_DIR)
 	$(CLI) data generate --profile tiny --out $(DEMO_DIR)/data
 	$(CLI) scene show $(DEMO_DIR)/data/scenes/procgen/$$(ls $(DEMO_DIR)/data/scenes/procgen | head -n 1)/$$(ls $(DEMO_DIR)/data/scenes/procgen | head -n 1).glb --out $(DEMO_DIR)/house.png
 	$(CLI) train --config configs/demo.yaml --set data_dir=$(DEMO_DIR)/data --set out_dir=$(DEMO_DIR)/train
