@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 import json
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -33,12 +34,12 @@ def _print(name: str, result: dict) -> None:
 
 
 def register(app: typer.Typer) -> None:
-    bench_app = typer.Typer(help="Benchmarks with JSON output (docs/benchmarks.md defines every number).", no_args_is_help=True)
+    bench_app = typer.Typer(help="Benchmarks with JSON output (docs/benchmarks.md lists them and the measured numbers).", no_args_is_help=True)
 
     def make_command(name: str):
         def command(
-            json_path: Path = typer.Option(None, "--json", help="Write the result to this JSON file."),
-            quick: bool = typer.Option(False, help="Fewer repetitions (a smoke run, not a measurement)."),
+            json_path: Annotated[Path | None, typer.Option("--json", help="Write the result to this JSON file.")] = None,
+            quick: Annotated[bool, typer.Option(help="Fewer repetitions (a smoke run, not a measurement).")] = False,
         ) -> None:
             from waypoint_vln.fileio import write_json
 
@@ -55,8 +56,8 @@ def register(app: typer.Typer) -> None:
 
     @bench_app.command("all")
     def bench_all(
-        json_dir: Path = typer.Option(Path("bench_results"), help="Directory for <suite>.json files."),
-        quick: bool = typer.Option(False, help="Fewer repetitions."),
+        json_dir: Annotated[Path, typer.Option(help="Directory for <suite>.json files.")] = Path("bench_results"),
+        quick: Annotated[bool, typer.Option(help="Fewer repetitions.")] = False,
     ) -> None:
         """Run every benchmark suite, one JSON file per suite."""
         from waypoint_vln.fileio import write_json

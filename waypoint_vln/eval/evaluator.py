@@ -37,6 +37,7 @@ from waypoint_vln.eval.metrics import DTW_METHODS, SUCCESS_DISTANCE, episode_met
 from waypoint_vln.eval.motion_model import MotionModel, execution_time
 from waypoint_vln.eval.sct import RRTStarConfig, minimal_time, sct
 from waypoint_vln.fileio import atomic_write_text, read_json, write_json
+from waypoint_vln.progress import ProgressBar
 
 METRICS = (
     ("path_length", "TL", "m"),
@@ -313,18 +314,18 @@ def evaluate(
     init_args = (agent_factory, episodes, split.scenes_dir, split.ground_truth, config, sct_cache)
     started = time.perf_counter()
     records: dict[str, dict] = {}
-    with _progress_bar(progress, len(ids), description or f"eval {split.name}") as advance:
+    with ProgressBar(len(ids), description or f"eval {split.name}", progress) as bar:
         if workers == 1:
             runner = _EpisodeRunner(*init_args)
             for episode_id in ids:
                 records[episode_id] = runner.run(episode_id)
-                advance()
+                bar.advance()
         else:
             context = multiprocessing.get_context("forkserver")
             with context.Pool(min(workers, len(ids)), initializer=_init_worker, initargs=init_args) as pool:
                 for record in pool.imap_unordered(_run_in_worker, ids):
                     records[str(record["episode_id"])] = record
-                    advance()
+                    bar.advance()
     seconds = time.perf_counter() - started
     ordered = [records[i] for i in ids]
     summary = summarize(ordered)
@@ -335,32 +336,3 @@ def evaluate(
     write_json(out_dir / "run.json", {"split": split.name, "agent": description, "workers": workers,
                                       "episodes": len(ids), "seconds": seconds, "config": dataclasses.asdict(config)}, indent=2)
     return summary
-
-
-class _progress_bar:
-    """Context manager yielding an `advance()` callable (a rich progress bar, or nothing)."""
-
-    def __init__(self, enabled: bool, total: int, description: str):
-        self.enabled, self.total, self.description = enabled, total, description
-
-    def __enter__(self):
-        if not self.enabled:
-            return lambda: None
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-            TimeRemainingColumn,
-        )
-
-        self.bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                            TimeElapsedColumn(), TimeRemainingColumn())
-        self.bar.__enter__()
-        task = self.bar.add_task(self.description, total=self.total)
-        return lambda: self.bar.advance(task)
-
-    def __exit__(self, *exc):
-        if self.enabled:
-            self.bar.__exit__(*exc)

@@ -17,6 +17,7 @@ import torch
 from waypoint_vln import seeding
 from waypoint_vln.data.episodes import load_split
 from waypoint_vln.env.vector import stack_observations
+from waypoint_vln.progress import ProgressBar
 from waypoint_vln.train.checkpoint import (
     capture_rng,
     check_resume_config,
@@ -37,7 +38,6 @@ from waypoint_vln.train.distributed import (
     sum_over_ranks,
 )
 from waypoint_vln.train.ppo import PolicyEvaluation, ppo_update
-from waypoint_vln.train.progress import TrainingProgress
 from waypoint_vln.train.rollout import MiniBatch, RolloutStorage, TensorDict
 from waypoint_vln.train.scalars import ScalarLogger
 from waypoint_vln.train.signals import StopRequest
@@ -351,15 +351,10 @@ class PPORun:
 
     # ---- evaluation
     def evaluate(self) -> dict[str, float]:
-        from waypoint_vln.train.driver import evaluate_policy
-        from waypoint_vln.train.il import make_envs
+        from waypoint_vln.train.il import evaluate_on_eval_split
 
-        if self._eval_envs is None:
-            self._eval_envs = make_envs(self.cfg, self.cfg.train.eval_split, self.cfg.train.num_envs, sliding=True)
-        ids = [e.episode_id for e in self._eval_envs[0].episodes]
-        if self.cfg.train.eval_episodes > 0:
-            ids = ids[: self.cfg.train.eval_episodes]
-        return evaluate_policy(self.policy, self._eval_envs, ids, self.ctx.device)
+        metrics, self._eval_envs = evaluate_on_eval_split(self.cfg, self.policy, self.ctx.device, self._eval_envs)
+        return metrics
 
     def _evaluate_and_keep_best(self) -> None:
         """Rank 0 evaluates and keeps `best.pt`; the others wait at a barrier."""
@@ -390,7 +385,7 @@ class PPORun:
         cfg = self.cfg.train
         stopped = False
         try:
-            with self.stop, TrainingProgress(self.cfg.ppo.num_updates, "DD-PPO", self.progress,
+            with self.stop, ProgressBar(self.cfg.ppo.num_updates, "DD-PPO", self.progress,
                                              self.trainer.update_count) as bar:
                 while self.trainer.update_count < self.cfg.ppo.num_updates:
                     started = time.perf_counter()

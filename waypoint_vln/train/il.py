@@ -37,6 +37,7 @@ from waypoint_vln.env.base import ANGLE_FEATURES
 from waypoint_vln.fileio import DataFileError, atomic_write_bytes, atomic_write_text
 from waypoint_vln.models.distributions import WaypointActionBatch, WaypointDistribution
 from waypoint_vln.models.wpn import ModelConfig
+from waypoint_vln.progress import ProgressBar
 from waypoint_vln.sim.agent import forward_vector
 from waypoint_vln.train.builders import (
     build_policy,
@@ -55,7 +56,6 @@ from waypoint_vln.train.checkpoint import (
 from waypoint_vln.train.config import ExperimentConfig
 from waypoint_vln.train.distributed import resolve_device
 from waypoint_vln.train.driver import EpisodeResult, drive, evaluate_policy
-from waypoint_vln.train.progress import TrainingProgress
 from waypoint_vln.train.scalars import ScalarLogger
 from waypoint_vln.train.signals import StopRequest
 
@@ -281,6 +281,18 @@ def make_envs(cfg: ExperimentConfig, split_name: str, count: int, sliding: bool 
     return [make_env(cfg, split_name, 0, i, count, split=split) for i in range(count)]
 
 
+def evaluate_on_eval_split(cfg: ExperimentConfig, policy, device, envs: list | None = None) -> tuple[dict[str, float], list]:
+    """The trainers' periodic evaluation: mode of every distribution on `train.eval_split` (its
+    first `train.eval_episodes`, all when 0), sliding on. Returns (metrics, envs); pass the envs
+    back next time so the scenes are loaded once."""
+    if envs is None:
+        envs = make_envs(cfg, cfg.train.eval_split, cfg.train.num_envs, sliding=True)
+    ids = [e.episode_id for e in envs[0].episodes]
+    if cfg.train.eval_episodes > 0:
+        ids = ids[: cfg.train.eval_episodes]
+    return evaluate_policy(policy, envs, ids, device), envs
+
+
 # ---------------------------------------------------------------- the trainer
 
 
@@ -382,12 +394,8 @@ class ILTrainer:
 
     def evaluate(self) -> dict[str, float]:
         """Mode of every distribution on `train.eval_split` (first `eval_episodes`), sliding on."""
-        if self._eval_envs is None:
-            self._eval_envs = make_envs(self.cfg, self.cfg.train.eval_split, self.cfg.train.num_envs, sliding=True)
-        ids = [e.episode_id for e in self._eval_envs[0].episodes]
-        if self.cfg.train.eval_episodes > 0:
-            ids = ids[: self.cfg.train.eval_episodes]
-        return evaluate_policy(self.policy, self._eval_envs, ids, self.device)
+        metrics, self._eval_envs = evaluate_on_eval_split(self.cfg, self.policy, self.device, self._eval_envs)
+        return metrics
 
     # ---- one gradient step
     def gradient_step(self, paths: list[Path]) -> dict[str, float]:
@@ -442,7 +450,7 @@ class ILTrainer:
         elif latest.is_file():
             raise FileExistsError(f"{latest} exists: pass --resume to continue that run or choose a new out_dir")
         atomic_write_text(self.out_dir / "config.yaml", to_yaml(self.cfg))
-        with self.stop, TrainingProgress(self.total_batches(), f"IL {self.cfg.il.mode}", self.progress_enabled,
+        with self.stop, ProgressBar(self.total_batches(), f"IL {self.cfg.il.mode}", self.progress_enabled,
                                          self.done_batches()) as bar:
             stopped = self._loop(bar)
         if stopped:
@@ -456,7 +464,7 @@ class ILTrainer:
         self.logger.close()
         return self.out_dir / "best.pt"
 
-    def _loop(self, bar: TrainingProgress) -> bool:
+    def _loop(self, bar: ProgressBar) -> bool:
         """The rounds; returns True when stopped early by a request (state saved by the caller)."""
         pos = self.position
         while pos["round"] < self.rounds:

@@ -1,17 +1,18 @@
-"""A rich progress bar for the trainers (a no-op when disabled or on non-zero ranks)."""
+"""One rich progress bar for every long job (training, evaluation); a no-op when disabled
+(e.g. on non-zero distributed ranks or with --no-progress)."""
 
 from __future__ import annotations
 
 
-class TrainingProgress:
-    """`with TrainingProgress(total, "IL", enabled) as bar: bar.advance(1, loss=0.3)`."""
+class ProgressBar:
+    """`with ProgressBar(total, "IL", enabled) as bar: bar.advance(1, loss=0.3)`."""
 
     def __init__(self, total: int, description: str, enabled: bool = True, completed: int = 0):
         self.total, self.description, self.enabled, self.completed = total, description, enabled, completed
         self._progress = None
         self._task = None
 
-    def __enter__(self) -> TrainingProgress:
+    def __enter__(self) -> ProgressBar:
         if self.enabled:
             from rich.progress import (
                 BarColumn,
