@@ -8,6 +8,8 @@ from types import SimpleNamespace
 import pytest
 import trimesh
 
+from waypoint_vln.sim.navmesh import WalkableGrid
+
 SHARED = Path(__file__).resolve().parents[2].parent / "shared"
 EXTERNAL_SCENES = SHARED / "data" / "external_scenes"
 WALL_HEIGHT = 2.5
@@ -77,3 +79,15 @@ def mesh_kit() -> SimpleNamespace:
     return SimpleNamespace(slab=slab, walled_room=walled_room, build_box_room=build_box_room,
                            wall_thickness=WALL_THICKNESS, wall_height=WALL_HEIGHT,
                            external_scenes=EXTERNAL_SCENES)
+
+
+@pytest.fixture(scope="session")
+def room_grid(box_room) -> WalkableGrid:
+    """The walkable grid of the box room (default agent and 5 cm cells)."""
+    return WalkableGrid.from_mesh(box_room)
+
+
+@pytest.fixture(scope="session")
+def furnished_grid(furnished_room) -> WalkableGrid:
+    """The walkable grid of the furnished room."""
+    return WalkableGrid.from_mesh(furnished_room)

@@ -21,16 +21,6 @@ from waypoint_vln.sim.agent import (
 from waypoint_vln.sim.navmesh import WalkableGrid
 
 
-@pytest.fixture(scope="module")
-def room_grid(box_room):
-    return WalkableGrid.from_mesh(box_room)
-
-
-@pytest.fixture(scope="module")
-def furnished_grid(furnished_room):
-    return WalkableGrid.from_mesh(furnished_room)
-
-
 def wall_z(grid: WalkableGrid) -> float:
     """z of the last walkable cell centre on the -z side of the box room, along x = 0."""
     rows, _ = np.nonzero(grid.walkable)

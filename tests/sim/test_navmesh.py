@@ -10,16 +10,6 @@ from waypoint_vln.fileio import DataFileError
 from waypoint_vln.sim.navmesh import SnapError, WalkableGrid
 
 
-@pytest.fixture(scope="module")
-def room_grid(box_room):
-    return WalkableGrid.from_mesh(box_room)
-
-
-@pytest.fixture(scope="module")
-def furnished_grid(furnished_room):
-    return WalkableGrid.from_mesh(furnished_room)
-
-
 def test_box_room_walkable_area_is_the_floor_minus_the_radius_margin(room_grid, mesh_kit):
     inner = 4.0 - 2 * mesh_kit.wall_thickness
     area = room_grid.walkable.sum() * room_grid.cell ** 2

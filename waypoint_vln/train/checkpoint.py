@@ -105,3 +105,18 @@ def check_resume_config(saved: dict, current: dict, path: str | Path) -> None:
             f"{len(changed)} key(s):\n  " + "\n  ".join(changed)
             + "\nUse the checkpoint's config (its values are on the left) or start a new out_dir."
         )
+
+
+def resume_point(out_dir: str | Path, resume: bool) -> Path | None:
+    """The run's `latest.pt` to continue from when `resume`, else None (a fresh run).
+
+    Raises when resuming a run that has no checkpoint, or when starting a fresh run over one
+    (so a finished run is never overwritten by accident)."""
+    latest = Path(out_dir) / "latest.pt"
+    if resume:
+        if not latest.is_file():
+            raise FileNotFoundError(f"--resume: no checkpoint at {latest}; run without --resume to start")
+        return latest
+    if latest.is_file():
+        raise FileExistsError(f"{latest} exists: pass --resume to continue that run or choose a new out_dir")
+    return None

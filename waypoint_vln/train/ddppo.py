@@ -23,6 +23,7 @@ from waypoint_vln.train.checkpoint import (
     check_resume_config,
     load_checkpoint,
     restore_rng,
+    resume_point,
     save_checkpoint,
 )
 from waypoint_vln.train.config import PPOConfig
@@ -373,20 +374,16 @@ class PPORun:
         from waypoint_vln.config import to_yaml
         from waypoint_vln.fileio import atomic_write_text
 
-        latest = self.out_dir / "latest.pt"
-        if resume:
-            if not latest.is_file():
-                raise FileNotFoundError(f"--resume: no checkpoint at {latest}; run without --resume to start")
+        latest = resume_point(self.out_dir, resume)
+        if latest is not None:
             self.load(latest)
-        elif latest.is_file():
-            raise FileExistsError(f"{latest} exists: pass --resume to continue that run or choose a new out_dir")
         if self.ctx.is_main:
             atomic_write_text(self.out_dir / "config.yaml", to_yaml(self.cfg))
         cfg = self.cfg.train
         stopped = False
         try:
             with self.stop, ProgressBar(self.cfg.ppo.num_updates, "DD-PPO", self.progress,
-                                             self.trainer.update_count) as bar:
+                                        self.trainer.update_count) as bar:
                 while self.trainer.update_count < self.cfg.ppo.num_updates:
                     started = time.perf_counter()
                     stats = self.trainer.train_step()
@@ -409,7 +406,7 @@ class PPORun:
         finally:
             self.envs.close()
             self.logger.close()
-        return latest if stopped else self.out_dir / "best.pt"
+        return self.out_dir / ("latest.pt" if stopped else "best.pt")
 
     def _stop_agreed(self) -> bool:
         """True on every rank once any rank was asked to stop (one all-reduce per update)."""

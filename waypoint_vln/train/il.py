@@ -51,6 +51,7 @@ from waypoint_vln.train.checkpoint import (
     check_resume_config,
     load_checkpoint,
     restore_rng,
+    resume_point,
     save_checkpoint,
 )
 from waypoint_vln.train.config import ExperimentConfig
@@ -442,21 +443,17 @@ class ILTrainer:
 
     def run(self, resume: bool = False) -> Path:
         """Train to the end (or until a stop request, after saving); returns the best checkpoint."""
-        latest = self.out_dir / "latest.pt"
-        if resume:
-            if not latest.is_file():
-                raise FileNotFoundError(f"--resume: no checkpoint at {latest}; run without --resume to start")
+        latest = resume_point(self.out_dir, resume)
+        if latest is not None:
             self.load(latest)
-        elif latest.is_file():
-            raise FileExistsError(f"{latest} exists: pass --resume to continue that run or choose a new out_dir")
         atomic_write_text(self.out_dir / "config.yaml", to_yaml(self.cfg))
         with self.stop, ProgressBar(self.total_batches(), f"IL {self.cfg.il.mode}", self.progress_enabled,
-                                         self.done_batches()) as bar:
+                                    self.done_batches()) as bar:
             stopped = self._loop(bar)
         if stopped:
             self.save()
             self.logger.close()
-            return latest
+            return self.out_dir / "latest.pt"
         interval = self.cfg.train.eval_interval
         if not (interval > 0 and self.counters["epochs"] % interval == 0):
             self._evaluate_and_keep_best()
