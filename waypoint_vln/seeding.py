@@ -1,4 +1,4 @@
-"""One seed tree for the whole system: run seed -> rank -> env (DESIGN.md section 6, item 7).
+"""One seed tree for the whole system: run seed -> rank -> env (docs/design.md, section 5).
 
 Every component that needs randomness owns a `numpy.random.Generator` made here, so the same
 run seed reproduces every rollout. Rank r's env e gets the child key (r * num_envs + e), i.e.

@@ -1,5 +1,5 @@
 """The HTML report: maps and sections written, and the page renders in headless Chromium
-without console errors (DESIGN.md section 7 flags)."""
+without console errors (Chromium run headless with `FLAGS`, which keep it off the network)."""
 
 import re
 import shutil

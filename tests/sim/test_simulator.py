@@ -1,4 +1,4 @@
-"""Simulator facade: a reusable contract-test class (DESIGN.md section 6 item 8) and its backends.
+"""Simulator facade: a reusable contract-test class (docs/design.md, section 5) and its backends.
 
 A new backend (another scene source, a future multi-storey grid, ...) gets the whole contract by
 subclassing `SimulatorContract` and providing the `make_simulator` fixture: a function that

@@ -1,1 +1,5 @@
-"""data layer (see DESIGN.md section 5)."""
+"""The data layer: VLN-CE episodes and splits, the tokenizer, vocabulary and GloVe matrix, and
+the built-in benchmark generator.
+
+What this layer may import: docs/design.md, section 1 (Layers).
+"""

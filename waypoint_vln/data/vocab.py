@@ -1,6 +1,6 @@
 """Tokenizer, vocabulary and GloVe embedding matrix, exactly as VLN-CE builds them.
 
-- `tokenize(text)`: habitat's `VocabDict.tokenize` (DESIGN.md section 7): lower-case; a space
+- `tokenize(text)`: habitat's `VocabDict.tokenize` (docs/data.md, section 3): lower-case; a space
   before "'s"; "," and "?" deleted; split on `([^\\w-]+)` keeping the separators; tokens
   stripped, empty ones dropped.
 - `Vocab`: the `instruction_vocab` object of a VLN-CE `{split}.json.gz` (row 0 `<pad>`, row 1

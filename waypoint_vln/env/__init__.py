@@ -1,1 +1,5 @@
-"""env layer (see DESIGN.md section 5)."""
+"""The env layer: the waypoint and low-level navigation envs on top of the simulator, their
+navigators, actions, trajectory records and vectorised workers.
+
+What this layer may import: docs/design.md, section 1 (Layers).
+"""

@@ -1,1 +1,5 @@
-"""eval layer (see DESIGN.md section 5)."""
+"""The eval layer: episode metrics, execution time (EET), SCT, the parallel evaluator, maps and
+the HTML report.
+
+What this layer may import: docs/design.md, section 1 (Layers).
+"""

@@ -2,7 +2,7 @@
 
 Units: metres. Positions are float[N, 3] world coordinates (y up). Geodesic distances to the goal
 are supplied by the caller (one per recorded position); nothing here touches a simulator.
-Definitions follow VLN-CE (DESIGN.md section 3) and are written out in docs/metrics.md.
+Definitions follow VLN-CE (Krantz et al. 2020, 2021) and are written out in docs/metrics.md.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The Waypoint Prediction Network (WPN) and its HPN variants (DESIGN.md section 1).
+"""The Waypoint Prediction Network (WPN) and its HPN variants (Krantz et al. 2021; docs/design.md,
+section 3.2).
 
 Per step and env (shapes per env; `N` envs are batched):
 

@@ -61,7 +61,7 @@ class TrainConfig:
 
 @dataclass(frozen=True)
 class PPOConfig:
-    """DD-PPO; the defaults are the paper's hyperparameters (DESIGN.md section 1)."""
+    """DD-PPO; the defaults are the paper's hyperparameters (Krantz et al. 2021; docs/design.md, section 3.5)."""
 
     num_updates: int = 10000
     """PPO updates per run (each collects `rollout_steps` steps on every env of every rank)."""

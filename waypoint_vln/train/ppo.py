@@ -1,11 +1,13 @@
-"""The PPO objective of the paper and its update over a recurrent rollout (DESIGN.md section 1).
+"""The PPO objective of the paper and its update over a recurrent rollout (Krantz et al. 2021;
+docs/design.md, section 3.5).
 
 loss = L_clip + c_v * L_value - c_e * (c_p H(Pano) + c_o H(Offset) + c_d H(Dist)) + c_r * L_offset
 
 L_clip is the negated clipped surrogate, L_value the clipped value loss
 0.5 * max((V - R)^2, (V_old + clip(V - V_old, -eps, eps) - R)^2), and L_offset the offset
 regulariser on a differentiable quantity of the policy (the |mean offset| of the chosen frame,
-in radians), not on stored samples (DESIGN.md section 2).
+in radians), not on stored samples as the authors' released code does (docs/design.md,
+section 4.2).
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Time-major buffers, one column per environment. `masks[t]` is 0 where step t sta
 (the recurrent state is reset before acting at t) and 1 otherwise, so a stored rollout can be
 replayed through a recurrent policy in one batched pass. Episode ends are split in two: a
 *termination* (STOP) has no future value; a *truncation* (step limit) is bootstrapped with the
-value of the state the episode was cut at (DESIGN.md section 6, item 4).
+value of the state the episode was cut at (docs/design.md, section 3.5).
 """
 
 from __future__ import annotations
