@@ -1,4 +1,4 @@
-"""A one-scene benchmark built in code (the data engineer's generator), shared by the eval tests."""
+"""A one-scene benchmark built in code (`data.benchmark`'s generator), shared by the eval tests."""
 
 import pytest
 
