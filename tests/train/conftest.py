@@ -1,4 +1,4 @@
-"""Training tests are tiny; one torch thread avoids oversubscribing the shared cores (8x faster here)."""
+"""Training tests are tiny; one torch thread avoids oversubscribing the cores (8x faster on a 2-core machine)."""
 
 import pytest
 import torch

@@ -38,7 +38,7 @@ def _raw_casts(renderer) -> list[tuple[tuple[int, int], dict]]:
 
 def _time_render_and_raw(renderer, poses) -> tuple[float, float]:
     """(render, bare Embree) seconds per panorama over the same poses, interleaved pose by pose
-    so that load changes on a shared machine affect both alike. Bare Embree: `EmbreeScene.run`
+    so that changes in the machine's load affect both alike. Bare Embree: `EmbreeScene.run`
     over exactly the renderer's rays and queries (`_raw_casts`) with the same split across
     threads (frames in `THREADS` blocks per cast), directions and origins prepared outside the timer."""
     bounds = np.linspace(0, 12, THREADS + 1).round().astype(int)

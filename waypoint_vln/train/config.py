@@ -48,7 +48,7 @@ class TrainConfig:
     torch_threads: int = 1
     """torch.set_num_threads per process; 0 leaves torch's default. One by default: the renderer
     already keeps the cores busy and more torch threads oversubscribe them (8-20x slower measured
-    on 2 shared cores); raise it on GPU-less many-core machines."""
+    on a 2-core CPU machine); raise it on GPU-less many-core machines."""
 
     def validate(self) -> None:
         if self.algorithm not in ("il", "ppo"):
