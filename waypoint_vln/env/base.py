@@ -1,5 +1,6 @@
 """What the waypoint env and the low-level env share: config, episode selection, simulators,
-observations, reward and the step bookkeeping (gymnasium-style reset / step).
+observations, reward and the step bookkeeping (`gymnasium.Env` reset / step / render; the
+spaces are described in `env/spaces.py`).
 
 Reward per step (paper): success + progress + slack, each also in `info`:
 - `reward_success`: `success_reward` (2.5) when STOP is called with geodesic distance to the goal
@@ -18,11 +19,14 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import gymnasium
 import numpy as np
 
 from waypoint_vln import seeding
 from waypoint_vln.env.actions import FRAME_SPACING_RAD, NUM_FRAMES
+from waypoint_vln.env.map_view import top_down_picture
 from waypoint_vln.env.records import Trajectory
+from waypoint_vln.env.spaces import observation_space
 
 if TYPE_CHECKING:
     from waypoint_vln.data.episodes import Episode
@@ -33,14 +37,21 @@ class EnvStateError(RuntimeError):
     """`step` was called before `reset` or after the episode ended."""
 
 
+TRAIN_ALLOW_SLIDING = False
+"""VLN-CE trains with sliding off (the default of `EnvConfig.allow_sliding`) ..."""
+EVAL_ALLOW_SLIDING = True
+"""... and evaluates with it on (the evaluator's default and the trainers' periodic evaluation)."""
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """Settings of `WaypointNavEnv` / `LowLevelNavEnv` (units: metres, steps)."""
 
     navigator: str = "cn"
     """Waypoint navigator: "cn" (continuous: turn, then move straight) or "dn" (discrete VLN-CE actions)."""
-    allow_sliding: bool = False
-    """Slide along obstacles on collision. VLN-CE trains with sliding off and evaluates with it on."""
+    allow_sliding: bool = TRAIN_ALLOW_SLIDING
+    """Slide along obstacles on collision (default: off, as VLN-CE trains; see `EVAL_ALLOW_SLIDING`).
+    Simulators the env builds get the same setting."""
     max_waypoint_steps: int = 200
     """Waypoint steps per episode before truncation (WaypointNavEnv)."""
     max_lowlevel_steps: int = 500
@@ -89,8 +100,20 @@ def _episode_key(episode_id: Any) -> str:
     return str(episode_id)
 
 
-class NavEnvBase:
-    """Episodes over cached simulators; subclasses define the action (`_execute`) and the limit.
+def _checked_vocab_size(episodes: Sequence[Episode], vocab_size: int | None) -> int:
+    """`vocab_size`, or one more than the largest token id when None; every id must lie below it."""
+    largest = max((max(e.instruction.instruction_tokens, default=0) for e in episodes), default=0)
+    if vocab_size is None:
+        return int(largest) + 1
+    if largest >= vocab_size:
+        episode = next(e for e in episodes if max(e.instruction.instruction_tokens, default=0) == largest)
+        raise ValueError(f"env: episode {episode.episode_id}: instruction_tokens holds id {largest}, outside the vocabulary of {vocab_size} words")
+    return int(vocab_size)
+
+
+class NavEnvBase(gymnasium.Env):
+    """Episodes over cached simulators; subclasses define the action (`_execute`), the action
+    space and the limit.
 
     episodes: the episode source (a list of `Episode`). Scenes come from `sim_factory(scene_id)`
     when given, else `Simulator.from_scene_file(scenes_dir / scene_id, sim_config)`; one simulator
@@ -98,7 +121,12 @@ class NavEnvBase:
     replaces it by `seeding.rng(s)`. `options={"episode_id": id}` picks an episode; otherwise the
     env walks a random permutation of its episodes drawn from its rng, drawing a new one when done.
     `env.sim` and `env.episode` are the current simulator and episode (privileged agents only).
+    render_mode: None or "rgb_array" (`render()` returns the top-down map of the current episode).
+    vocab_size: token ids of the instructions lie in [0, vocab_size) (the split's vocabulary size;
+    None: one more than the largest id in `episodes`); it bounds `observation_space["instruction"]`.
     """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(
         self,
@@ -108,8 +136,13 @@ class NavEnvBase:
         sim_config: SimConfig | None = None,
         rng: np.random.Generator | None = None,
         sim_factory: Callable[[str], Simulator] | None = None,
+        *,
+        render_mode: str | None = None,
+        vocab_size: int | None = None,
     ) -> None:
         config.validate()
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"env: render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         if len(episodes) == 0:
             raise ValueError("env: the episode list is empty; load a split with episodes")
         if sim_factory is None and scenes_dir is None:
@@ -120,7 +153,9 @@ class NavEnvBase:
         self._scenes_dir = None if scenes_dir is None else Path(scenes_dir)
         self._sim_config = sim_config
         self._sim_factory = sim_factory
-        self._rng = rng if rng is not None else seeding.rng(0)
+        self._np_random = rng if rng is not None else seeding.rng(0)
+        self.render_mode = render_mode
+        self.vocab_size = _checked_vocab_size(self.episodes, vocab_size)
         self._order: list[int] = []
         self._sims: dict[str, Simulator] = {}
         self.sim: Simulator | None = None
@@ -146,7 +181,8 @@ class NavEnvBase:
                 path = self._scenes_dir / scene_id
                 if not path.exists():
                     raise FileNotFoundError(f"{path}: scene of episode scene_id {scene_id!r} not found under {self._scenes_dir}")
-                sim_config = replace(self._sim_config or SimConfig(), rgb_size=self.config.rgb_size, depth_size=self.config.depth_size)
+                sim_config = replace(self._sim_config or SimConfig(), rgb_size=self.config.rgb_size, depth_size=self.config.depth_size,
+                                     allow_sliding=self.config.allow_sliding)
                 sim = Simulator.from_scene_file(path, sim_config)
             self._sims[scene_id] = sim
         return sim
@@ -158,7 +194,7 @@ class NavEnvBase:
                 raise KeyError(f"env.reset: episode_id {options['episode_id']!r} is not in this env's {len(self.episodes)} episodes")
             return self.episodes[self._index_of[key]]
         if not self._order:
-            self._order = list(self._rng.permutation(len(self.episodes)))[::-1]
+            self._order = list(self.np_random.permutation(len(self.episodes)))[::-1]
         return self.episodes[int(self._order.pop())]
 
     @property
@@ -175,11 +211,20 @@ class NavEnvBase:
             return math.nan
         return float(self.sim.geodesic_distance(self.sim.state.position, goal))
 
-    # ----------------------------------------------------------------- gymnasium-style API
+    def _declare_spaces(self, action_space: gymnasium.spaces.Space, max_r: float) -> None:
+        """Set `action_space` and the observation space (`max_r`: the largest distance, metres,
+        that `prev_action` can carry); subclass constructors call this once."""
+        cfg = self.config
+        self.action_space = action_space
+        self.observation_space = observation_space(
+            cfg.rgb_size, cfg.depth_size, cfg.render, cfg.instruction_length, self.vocab_size, max_r)
+
+    # ----------------------------------------------------------------- gymnasium API
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         """Start an episode; returns (observations, info)."""
         if seed is not None:
-            self._rng = seeding.rng(seed)
+            self._np_random = seeding.rng(seed)
+            self._np_random_seed = seed
             self._order = []
         episode = self._select_episode(options)
         self.episode = episode
@@ -227,6 +272,16 @@ class NavEnvBase:
         reward = float(r_success + r_progress + r_slack)
         return self._observe(), reward, terminated, truncated, self._info(r_success, r_progress, r_slack, success, collided)
 
+    def render(self) -> np.ndarray | None:
+        """render_mode "rgb_array": uint8[H, W, 3], the top-down map of the current scene with the
+        path so far, the goal and the agent's pose; None when the env has no render_mode."""
+        if self.render_mode is None:
+            return None
+        if self.sim is None:
+            raise EnvStateError("env.render: reset() has not been called; call env.reset() first")
+        return top_down_picture(self.sim.scene, self.sim.grid, self.trajectory.positions, self.goal,
+                                self.sim.state.heading, self.config.success_distance)
+
     def close(self) -> None:
         self._sims.clear()
         self.sim = None
@@ -244,7 +299,7 @@ class NavEnvBase:
             "instruction": self._tokens.copy(),
             "angle_features": ANGLE_FEATURES.copy(),
             "prev_action": self._prev_action.copy(),
-            "prev_frame": np.array(self._prev_frame, dtype=np.int64),
+            "prev_frame": np.int64(self._prev_frame),
         }
         if self.config.render:
             frames = self.sim.observe()

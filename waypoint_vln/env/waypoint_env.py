@@ -7,32 +7,47 @@ waypoint (theta_D = frame * 30 deg, offset in radians; zeros at the start), `pre
 (the previous waypoint's frame, -1 at the start). The episode terminates on STOP and is truncated
 after `max_waypoint_steps` (200) waypoints, or, with the discrete navigator, once
 `max_lowlevel_steps` (500) low-level actions have been executed. Reward: see `env/base.py`.
+The gymnasium spaces (`observation_space`, the `Dict` `action_space`): see `env/spaces.py`;
+`step` takes a `WaypointAction` or a sample of `action_space`.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 
 from waypoint_vln.env.actions import FRAME_SPACING_RAD, WaypointAction
 from waypoint_vln.env.base import EnvConfig, EnvStateError, NavEnvBase
 from waypoint_vln.env.navigators import make_navigator
+from waypoint_vln.env.spaces import waypoint_action_from_sample, waypoint_action_space
 from waypoint_vln.sim.agent import forward_vector
 
 __all__ = ["EnvConfig", "EnvStateError", "WaypointNavEnv"]
 
 
 class WaypointNavEnv(NavEnvBase):
-    """Waypoint-action navigation env (constructor arguments: see `NavEnvBase`)."""
+    """Waypoint-action navigation env (constructor arguments: see `NavEnvBase`).
 
-    def __init__(self, config: EnvConfig, episodes, scenes_dir=None, sim_config=None, rng=None, sim_factory=None) -> None:
-        super().__init__(config, episodes, scenes_dir, sim_config, rng, sim_factory)
+    distance_range: (min, max) waypoint distance in metres that `action_space["distance"]` spans,
+    e.g. a policy's `(model.min_distance, model.max_distance)`; the default (0, inf) is every
+    distance a `WaypointAction` may carry.
+    """
+
+    def __init__(self, config: EnvConfig, episodes, scenes_dir=None, sim_config=None, rng=None, sim_factory=None, *,
+                 render_mode: str | None = None, vocab_size: int | None = None,
+                 distance_range: tuple[float, float] = (0.0, math.inf)) -> None:
+        super().__init__(config, episodes, scenes_dir, sim_config, rng, sim_factory, render_mode=render_mode, vocab_size=vocab_size)
         self.navigator = make_navigator(config.navigator, config.allow_sliding, config.dn_arrival_tolerance, config.dn_max_actions)
+        low, high = distance_range
+        self._declare_spaces(waypoint_action_space(low, high), max_r=high)
 
-    def _execute(self, action: WaypointAction) -> tuple[bool, float, bool]:
+    def _execute(self, action: WaypointAction | Mapping) -> tuple[bool, float, bool]:
+        if isinstance(action, Mapping):
+            action = waypoint_action_from_sample(action)
         if not isinstance(action, WaypointAction):
-            raise TypeError(f"WaypointNavEnv.step: expected a WaypointAction, got {type(action).__name__}")
+            raise TypeError(f"WaypointNavEnv.step: expected a WaypointAction or an action_space sample (dict), got {type(action).__name__}")
         if action.stop:
             return True, 1.0, False
         frame, offset = action.decomposed()
