@@ -113,15 +113,22 @@ def test_oracles_refuse_wrong_navigator_and_missing_goal(house):
     assert OracleLowLevelAgent.action_space == "lowlevel" and STOP == 0
 
 
-def test_oracles_succeed_on_a_real_glb_scene(tmp_path):
-    """habitat-sim's simple_room test asset (z-up, converted by its stage config)."""
-    from pathlib import Path
+def test_oracles_succeed_on_a_stage_glb_scene(stage_scene_file, tmp_path):
+    """A z-up .glb with a habitat stage config, built in code (tests/conftest.py)."""
+    _assert_oracles_succeed_on_scene_file(stage_scene_file, tmp_path)
 
+
+def test_oracles_succeed_on_a_real_glb_scene(external_scenes_dir, tmp_path):
+    """habitat-sim's simple_room test asset (z-up, converted by its stage config)."""
+    _assert_oracles_succeed_on_scene_file(external_scenes_dir / "simple_room.glb", tmp_path)
+
+
+def _assert_oracles_succeed_on_scene_file(path, cache_dir):
+    """Both oracles succeed on 3 episodes (geodesic >= 3 m) sampled in the scene file `path`."""
     from waypoint_vln.sim.simulator import Simulator
 
-    path = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "external_scenes" / "simple_room.glb"
-    sim = Simulator.from_scene_file(path, worlds.TINY_SIM, cache_dir=tmp_path)
-    episodes = worlds.sampled_episodes(sim, "simple_room.glb", 3, seed=1, min_distance=3.0)
+    sim = Simulator.from_scene_file(path, worlds.TINY_SIM, cache_dir=cache_dir)
+    episodes = worlds.sampled_episodes(sim, path.name, 3, seed=1, min_distance=3.0)
     for env, agent in ((WaypointNavEnv(worlds.env_config(allow_sliding=True), episodes, sim_factory=lambda s: sim), OracleWaypointAgent("cn")),
                        (LowLevelNavEnv(worlds.env_config(allow_sliding=True), episodes, sim_factory=lambda s, sim=sim: sim), OracleLowLevelAgent())):
         for ep in episodes:

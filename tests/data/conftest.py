@@ -1,4 +1,5 @@
-"""Shared fixtures of the data tests: the real VLN-CE files (read once) and synthetic episodes."""
+"""Fixtures of the data tests: the real VLN-CE splits (read once; `real_data`, see
+tests/conftest.py) and synthetic episodes."""
 
 from __future__ import annotations
 
@@ -6,24 +7,16 @@ from pathlib import Path
 
 import pytest
 
+from waypoint_vln.data.benchmark import SPLITS
 from waypoint_vln.data.episodes import Episode, Goal, Instruction
 from waypoint_vln.data.vocab import r2r_vocab
 from waypoint_vln.fileio import read_json
 
-SHARED = Path(__file__).resolve().parents[2].parent / "shared"
-REAL_DIR = SHARED / "data" / "R2R_VLNCE_v1-3_preprocessed"
-REAL_SPLITS = ("train", "val_seen", "val_unseen", "test")
-
 
 @pytest.fixture(scope="session")
-def real_raw() -> dict[str, dict]:
-    """The raw JSON of the four real splits, keyed by split name."""
-    return {s: read_json(REAL_DIR / s / f"{s}.json.gz") for s in REAL_SPLITS}
-
-
-@pytest.fixture(scope="session")
-def real_dir() -> Path:
-    return REAL_DIR
+def real_raw(r2r_ce_dir: Path) -> dict[str, dict]:
+    """The raw JSON of the four real VLN-CE splits, keyed by split name."""
+    return {s: read_json(r2r_ce_dir / s / f"{s}.json.gz") for s in SPLITS}
 
 
 @pytest.fixture

@@ -31,9 +31,19 @@ def test_check_reports_bad_episodes_and_fails(tiny_benchmark, tmp_path):
     assert "episode 3: field 'scene_id'" in result.output
 
 
-def test_stats_prints_the_table_beside_a_reference(tiny_benchmark, real_dir):
+def test_stats_prints_the_table_beside_a_reference(tiny_benchmark):
+    reference = tiny_benchmark / "val_seen" / "val_seen.json.gz"
     result = runner.invoke(app, ["data", "stats", str(tiny_benchmark / "val_unseen" / "val_unseen.json.gz"),
-                                 "--reference", str(real_dir / "val_unseen" / "val_unseen.json.gz")])
+                                 "--reference", str(reference)])
+    assert result.exit_code == 0, result.output
+    assert "reference: val_seen" in result.output
+    assert str(len(read_json(reference)["episodes"])) in result.output
+    assert "words per instruction" in result.output
+
+
+def test_stats_prints_the_table_beside_the_real_val_unseen(tiny_benchmark, r2r_ce_dir):
+    result = runner.invoke(app, ["data", "stats", str(tiny_benchmark / "val_unseen" / "val_unseen.json.gz"),
+                                 "--reference", str(r2r_ce_dir / "val_unseen" / "val_unseen.json.gz")])
     assert result.exit_code == 0, result.output
     assert "reference: val_unseen" in result.output and "1839" in result.output
     assert "words per instruction" in result.output

@@ -41,18 +41,18 @@ def test_test_split_episodes_have_no_goal_keys(tmp_path, make_episode):
     assert load_split(tmp_path, "test").episodes[0].goal_position is None
 
 
-def test_real_splits_load_and_round_trip_byte_for_byte(real_raw, real_dir, tmp_path):
+def test_real_splits_load_and_round_trip_byte_for_byte(real_raw, r2r_ce_dir, tmp_path):
     total = 0
     for split, raw in real_raw.items():
-        loaded = load_split(real_dir, split)
+        loaded = load_split(r2r_ce_dir, split)
         total += len(loaded.episodes)
         out = write_episodes(tmp_path / f"{split}.json.gz", loaded.episodes, loaded.vocab)
         assert json.dumps(read_json(out)) == json.dumps(raw), split
     assert total == 16844
 
 
-def test_real_ground_truth_round_trip(real_dir, tmp_path):
-    src = real_dir / "val_seen" / "val_seen_gt.json.gz"
+def test_real_ground_truth_round_trip(r2r_ce_dir, tmp_path):
+    src = r2r_ce_dir / "val_seen" / "val_seen_gt.json.gz"
     gt = read_ground_truth(src)
     write_json(tmp_path / "gt.json.gz", {k: v.to_json() for k, v in gt.items()})
     assert json.dumps(read_json(tmp_path / "gt.json.gz")) == json.dumps(read_json(src))

@@ -53,8 +53,8 @@ def test_tokenizer_reproduces_every_real_instruction(real_raw):
     assert mismatched == 0
 
 
-def test_glove_matrix_reproduces_vlnce_embeddings(real_dir):
-    expected = np.asarray(read_json(real_dir / "embeddings.json.gz"), dtype=np.float64)
+def test_glove_matrix_reproduces_vlnce_embeddings(r2r_ce_dir):
+    expected = np.asarray(read_json(r2r_ce_dir / "embeddings.json.gz"), dtype=np.float64)
     matrix = glove_matrix(r2r_vocab())
     assert matrix.shape == (2504, 50) and matrix.dtype == np.float32
     assert not matrix[PAD_INDEX].any()

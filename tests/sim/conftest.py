@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -10,8 +9,6 @@ import trimesh
 
 from waypoint_vln.sim.navmesh import WalkableGrid
 
-SHARED = Path(__file__).resolve().parents[2].parent / "shared"
-EXTERNAL_SCENES = SHARED / "data" / "external_scenes"
 WALL_HEIGHT = 2.5
 WALL_THICKNESS = 0.1
 
@@ -77,8 +74,7 @@ def furnished_room() -> trimesh.Trimesh:
 def mesh_kit() -> SimpleNamespace:
     """The builders and constants above, for tests that assemble their own meshes."""
     return SimpleNamespace(slab=slab, walled_room=walled_room, build_box_room=build_box_room,
-                           wall_thickness=WALL_THICKNESS, wall_height=WALL_HEIGHT,
-                           external_scenes=EXTERNAL_SCENES)
+                           wall_thickness=WALL_THICKNESS, wall_height=WALL_HEIGHT)
 
 
 @pytest.fixture(scope="session")

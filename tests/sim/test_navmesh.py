@@ -151,11 +151,22 @@ def test_procedural_house_rooms_are_connected(seed):
         assert inside.sum() * grid.cell ** 2 > 0.5, f"room {room.id} ({room.type}) is not reachable"
 
 
-@pytest.mark.parametrize("name, min_area", [("simple_room", 50.0), ("stage_floor1", 1000.0)])
-def test_shared_glb_scenes_have_walkable_area(name, min_area, mesh_kit):
+def test_generated_stage_scene_has_walkable_area(stage_scene_file):
+    """The 8 x 6 m room less its 1 x 1.5 m pillar, eroded by the agent radius, is one island."""
     from waypoint_vln.sim.scene import Scene
 
-    scene = Scene.load(mesh_kit.external_scenes / f"{name}.glb")
+    grid = WalkableGrid.from_mesh(Scene.load(stage_scene_file).mesh)
+    largest_area = grid.island_sizes[grid.largest_island] * grid.cell ** 2
+    assert 30.0 < largest_area < 7.8 * 5.8 - 1.5
+    assert grid.island_of(np.array([0.0, 0.0, 2.0])) == grid.largest_island
+    assert grid.island_of(np.array([1.5, 0.0, 0.0])) != grid.largest_island  # the pillar
+
+
+@pytest.mark.parametrize("name, min_area", [("simple_room", 50.0), ("stage_floor1", 1000.0)])
+def test_shared_glb_scenes_have_walkable_area(name, min_area, external_scenes_dir):
+    from waypoint_vln.sim.scene import Scene
+
+    scene = Scene.load(external_scenes_dir / f"{name}.glb")
     grid = WalkableGrid.from_mesh(scene.mesh)
     largest_area = grid.island_sizes[grid.largest_island] * grid.cell ** 2
     assert largest_area > min_area

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,8 +14,6 @@ from waypoint_vln.sim.navmesh import WalkableGrid
 from waypoint_vln.sim.procgen import generate_house
 from waypoint_vln.sim.render import PanoramaRenderer
 from waypoint_vln.sim.scene import Door, Room, Scene, SceneError, SceneObject
-
-EXTERNAL = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "external_scenes"
 
 
 def _box_triangles(lo, hi) -> np.ndarray:
@@ -144,25 +141,37 @@ def _floor_is_lowest_big_surface(scene: Scene) -> float:
     return float(np.average(heights, weights=areas[horizontal]) - lo) / (hi - lo)
 
 
-def test_shared_simple_room_is_z_up_converted():
-    raw = trimesh.load(EXTERNAL / "simple_room.glb", force="scene")
-    scene = Scene.load(EXTERNAL / "simple_room.glb")
+def test_shared_simple_room_is_z_up_converted(external_scenes_dir):
+    raw = trimesh.load(external_scenes_dir / "simple_room.glb", force="scene")
+    scene = Scene.load(external_scenes_dir / "simple_room.glb")
     raw_extent, extent = raw.bounds[1] - raw.bounds[0], scene.bounds[1] - scene.bounds[0]
     np.testing.assert_allclose(extent, raw_extent[[0, 2, 1]], atol=1e-5)  # source z is our y
     assert extent[1] < extent[0] and extent[1] < extent[2]  # a room: lower than it is wide
     assert _floor_is_lowest_big_surface(scene) < 0.3
 
 
-def test_shared_stage_floor1_is_scaled_twice():
-    raw = trimesh.load(EXTERNAL / "stage_floor1.glb", force="scene")
-    scene = Scene.load(EXTERNAL / "stage_floor1.glb")
+def test_shared_stage_floor1_is_scaled_twice(external_scenes_dir):
+    raw = trimesh.load(external_scenes_dir / "stage_floor1.glb", force="scene")
+    scene = Scene.load(external_scenes_dir / "stage_floor1.glb")
     np.testing.assert_allclose(scene.bounds, 2 * raw.bounds, atol=1e-4)
     assert scene.bounds[1, 0] - scene.bounds[0, 0] == pytest.approx(40.0, abs=0.1)
 
 
+def test_generated_stage_scene_is_converted_and_renders(stage_scene_file):
+    """The z-up room with a stage config (tests/conftest.py): 8 x 6 m, floor at y = 0, 2.5 m walls."""
+    scene = Scene.load(stage_scene_file)
+    np.testing.assert_allclose(scene.bounds, [[-4, -0.05, -3], [4, 2.5, 3]], atol=1e-5)
+    assert _floor_is_lowest_big_surface(scene) < 0.3
+    _assert_panorama_sees_the_floor(scene)
+
+
 @pytest.mark.parametrize("name", ["simple_room", "stage_floor1"])
-def test_shared_scenes_render(name):
-    scene = Scene.load(EXTERNAL / f"{name}.glb")
+def test_shared_scenes_render(name, external_scenes_dir):
+    _assert_panorama_sees_the_floor(Scene.load(external_scenes_dir / f"{name}.glb"))
+
+
+def _assert_panorama_sees_the_floor(scene: Scene) -> None:
+    """A 32 px panorama on the lowest floor under the scene's centre sees that floor nearby."""
     lo, hi = scene.bounds
     floor = _lowest_floor_under(scene, (lo + hi) / 2)
     frames = PanoramaRenderer(scene, 32, 32, threads=1).render(floor, 0.0)

@@ -136,12 +136,21 @@ def plain_mesh_factory(box_room):
     return lambda: Simulator(Scene(name="box", mesh=box_room.copy()), SimConfig(render_threads=1), grid=grid)
 
 
-@pytest.fixture(scope="module")
-def scene_file_factory(mesh_kit, tmp_path_factory):
+def _scene_file_factory(path, tmp_path_factory):
+    """Simulators loaded from the scene file `path` (a fresh navgrid cache per factory)."""
     cache = tmp_path_factory.mktemp("navgrid")
-    path = mesh_kit.external_scenes / "simple_room.glb"
     config = SimConfig(rgb_size=16, depth_size=16, allow_sliding=False)
     return lambda: Simulator.from_scene_file(path, config, cache_dir=cache)
+
+
+@pytest.fixture(scope="module")
+def stage_file_factory(stage_scene_file, tmp_path_factory):
+    return _scene_file_factory(stage_scene_file, tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def shared_file_factory(external_scenes_dir, tmp_path_factory):
+    return _scene_file_factory(external_scenes_dir / "simple_room.glb", tmp_path_factory)
 
 
 class TestProceduralHouse(SimulatorContract):
@@ -156,10 +165,16 @@ class TestPlainMesh(SimulatorContract):
         return plain_mesh_factory
 
 
+class TestStageSceneFile(SimulatorContract):
+    @pytest.fixture
+    def make_simulator(self, stage_file_factory):
+        return stage_file_factory
+
+
 class TestSharedSceneFile(SimulatorContract):
     @pytest.fixture
-    def make_simulator(self, scene_file_factory):
-        return scene_file_factory
+    def make_simulator(self, shared_file_factory):
+        return shared_file_factory
 
 
 def test_scene_file_grid_cache(tmp_path, monkeypatch, box_room):
