@@ -3,11 +3,57 @@
 Every component that needs randomness owns a `numpy.random.Generator` made here, so the same
 run seed reproduces every rollout. Rank r's env e gets the child key (r * num_envs + e), i.e.
 the documented `seed + r * num_envs` convention expressed as a SeedSequence spawn key.
+
+A path's first element names the stream: `DataStream` below the benchmark seed of `data
+generate`, `RunStream` below the run seed of training and evaluation, `TorchStream` below
+`RunStream.TORCH` (the torch seeds). The numbers are fixed: renumbering a stream changes every
+result drawn from it.
 """
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 import numpy as np
+
+
+class DataStream(IntEnum):
+    """Streams of the benchmark generator (root: `data generate --seed`)."""
+
+    HOUSE = 3
+    """Per scene k: the `generate_house` seed."""
+    SCENE_PATHS = 4
+    """Per scene k: start / goal sampling and split assignment of its paths."""
+
+
+class RunStream(IntEnum):
+    """Numpy streams of a training or evaluation run (root: the run seed)."""
+
+    ENV = 1
+    """Per global env id: the env's episode order (`env_rng`)."""
+    TORCH = 2
+    """Root of every torch seed (`torch_seed`, paths named by `TorchStream`)."""
+    RANDOM_AGENT_EPISODE = 3
+    """Per episode: the random baseline's draws."""
+    DAGGER_COINS = 5
+    """Per DAgger round: the expert-or-policy coin of each step."""
+    IL_ROUND_EPISODES = 7
+    """Per DAgger round: which episodes are collected (when fewer than the split)."""
+
+
+class TorchStream(IntEnum):
+    """Torch streams below `RunStream.TORCH`."""
+
+    MODEL_INIT = 0
+    """The policy's initial weights."""
+    PPO_ACTIONS = 1
+    """Per rank: DD-PPO's action sampling."""
+    PPO_MINIBATCHES = 2
+    """Per rank: DD-PPO's mini-batch order."""
+    DAGGER_ACTIONS = 5
+    """Per DAgger round: the policy's action sampling during collection."""
+    IL_BATCH_ORDER = 6
+    """Per DAgger round and epoch: the order of the episode batches."""
 
 
 def seed_sequence(seed: int, *path: int) -> np.random.SeedSequence:
@@ -24,9 +70,9 @@ def rng(seed: int, *path: int) -> np.random.Generator:
 
 def env_rng(seed: int, rank: int, env_index: int, num_envs: int) -> np.random.Generator:
     """The Generator of env `env_index` on distributed rank `rank` (global env id rank*num_envs+env_index)."""
-    return rng(seed, 1, rank * num_envs + env_index)
+    return rng(seed, RunStream.ENV, rank * num_envs + env_index)
 
 
-def torch_seed(seed: int, *path: int) -> int:
-    """A 63-bit integer seed for torch derived from the same tree."""
-    return int(seed_sequence(seed, 2, *path).generate_state(2, dtype=np.uint32).astype(np.uint64) @ np.array([1 << 31, 1], dtype=np.uint64)) & ((1 << 63) - 1)
+def torch_seed(seed: int, stream: TorchStream, *path: int) -> int:
+    """A 63-bit integer seed for torch at `stream` / `path` below `RunStream.TORCH`."""
+    return int(seed_sequence(seed, RunStream.TORCH, stream, *path).generate_state(2, dtype=np.uint32).astype(np.uint64) @ np.array([1 << 31, 1], dtype=np.uint64)) & ((1 << 63) - 1)

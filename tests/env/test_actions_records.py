@@ -7,14 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from waypoint_vln.env.actions import (
-    FRAME_SPACING_RAD,
-    WaypointAction,
-    decompose_theta,
-    nearest_bin,
-    wrap_angle,
-)
+from waypoint_vln.env.actions import WaypointAction, decompose_theta, nearest_bin
 from waypoint_vln.env.records import MotionCommand, Trajectory
+from waypoint_vln.geometry import FRAME_SPACING_RAD, wrap_angle
 
 
 @pytest.mark.parametrize("deg", np.linspace(-179.0, 179.0, 73))

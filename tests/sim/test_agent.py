@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from waypoint_vln.geometry import wrap_angle
 from waypoint_vln.sim.agent import (
     SUBSTEP_CELLS,
     AgentState,
@@ -16,7 +17,6 @@ from waypoint_vln.sim.agent import (
     move_forward_path,
     quaternion_to_heading,
     turn,
-    wrap_angle,
 )
 from waypoint_vln.sim.navmesh import WalkableGrid
 

@@ -140,7 +140,7 @@ def test_episode_tracker_sums_reward_terms_and_computes_spl():
 
 @pytest.mark.slow
 def test_ppo_run_on_the_tiny_benchmark_checkpoints_and_resumes(tiny_data, tmp_path):
-    from waypoint_vln.train.checkpoint import load_checkpoint
+    from waypoint_vln.models.checkpoint import Checkpoint
     from waypoint_vln.train.ddppo import PPORun
 
     from .conftest import small_config
@@ -149,8 +149,8 @@ def test_ppo_run_on_the_tiny_benchmark_checkpoints_and_resumes(tiny_data, tmp_pa
             "train.eval_interval=0", "train.checkpoint_interval=1", "train.eval_episodes=1")
     run = PPORun(small_config(tiny_data, tmp_path, *over), progress=False)
     assert run.run() == tmp_path / "best.pt"
-    ckpt = load_checkpoint(tmp_path / "latest.pt")
-    assert ckpt["trainer"] == "ppo" and ckpt["counters"]["update"] == 2 and ckpt["counters"]["env_steps"] == 16
+    ckpt = Checkpoint.read(tmp_path / "latest.pt")
+    assert ckpt.trainer == "ppo" and ckpt.counters["update"] == 2 and ckpt.counters["env_steps"] == 16
     longer = PPORun(small_config(tiny_data, tmp_path, *over[:1], "ppo.num_updates=3", *over[2:]), progress=False)
     with pytest.raises(Exception, match=r"ppo\.num_updates: 2 -> 3"):
         longer.run(resume=True)

@@ -14,6 +14,7 @@ from waypoint_vln.models.distributions import (
     WaypointDistribution,
 )
 from waypoint_vln.models.variants import variant
+from waypoint_vln.train.builders import make_envs
 from waypoint_vln.train.driver import EpisodeResult
 from waypoint_vln.train.il import (
     ILTrainer,
@@ -21,7 +22,6 @@ from waypoint_vln.train.il import (
     il_loss,
     label_batch,
     load_sequences,
-    make_envs,
     to_model_space,
     write_shard,
 )
@@ -192,7 +192,7 @@ def test_sigterm_saves_a_checkpoint_and_returns(tiny_data, tmp_path):
     import os
     import signal
 
-    from waypoint_vln.train.checkpoint import load_checkpoint
+    from waypoint_vln.models.checkpoint import Checkpoint
 
     def terminate(trainer: ILTrainer) -> None:
         os.kill(os.getpid(), signal.SIGTERM)
@@ -202,7 +202,7 @@ def test_sigterm_saves_a_checkpoint_and_returns(tiny_data, tmp_path):
     trainer = ILTrainer(cfg, progress=False, on_batch=terminate)
     assert trainer.run() == tmp_path / "latest.pt"
     assert trainer.stop.signal_name == "SIGTERM"
-    ckpt = load_checkpoint(tmp_path / "latest.pt")
-    assert ckpt["counters"]["gradient_steps"] == 1
-    assert ckpt["data"]["position"] == {"round": 0, "collected": True, "epoch": 0, "batch": 1}
+    ckpt = Checkpoint.read(tmp_path / "latest.pt")
+    assert ckpt.counters["gradient_steps"] == 1
+    assert ckpt.resume["position"] == {"round": 0, "collected": True, "epoch": 0, "batch": 1}
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL or callable(signal.getsignal(signal.SIGTERM))

@@ -44,7 +44,7 @@ class RandomWaypointAgent:
         self._rng = seeding.rng(seed)
 
     def reset(self, episode, env) -> None:
-        self._rng = seeding.rng(self.seed, 3, _episode_seed_key(episode.episode_id))
+        self._rng = seeding.rng(self.seed, seeding.RunStream.RANDOM_AGENT_EPISODE, _episode_seed_key(episode.episode_id))
 
     def act(self, observations: dict) -> WaypointAction:
         if self._rng.random() < self.stop_probability:

@@ -23,7 +23,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from waypoint_vln.env.actions import WaypointAction, wrap_angle
+from waypoint_vln.env.actions import WaypointAction
+from waypoint_vln.geometry import wrap_angle
 from waypoint_vln.sim import agent as motion
 from waypoint_vln.sim.agent import SUBSTEP_CELLS
 

@@ -8,32 +8,18 @@ env's navigator setting, to refuse a mismatch).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import cached_property
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 import torch
 
 from waypoint_vln.env.actions import WaypointAction
+from waypoint_vln.fileio import DataFileError
+from waypoint_vln.models.checkpoint import Checkpoint
+from waypoint_vln.models.wpn import ModelConfig, ModelConfigError, WaypointPolicy
 
 INSTRUCTION_MODES = ("given", "padding")
-
-
-def load_policy(checkpoint: str | Path, device: str = "cpu"):
-    """(WaypointPolicy in eval mode, checkpoint dict) from a training checkpoint.
-
-    The checkpoint format belongs to the trainer (`train.checkpoint`), imported lazily here: the
-    one place the agents layer reaches up, so that the format has a single reader."""
-    from waypoint_vln.models.wpn import ModelConfig, WaypointPolicy
-    from waypoint_vln.train.checkpoint import load_checkpoint
-
-    ckpt = load_checkpoint(checkpoint, map_location=device)
-    model_cfg = ModelConfig(**ckpt["config"]["model"])
-    embeddings = torch.zeros(int(ckpt["vocab_size"]), ckpt["model"]["instruction_encoder.embedding.weight"].shape[1])
-    policy = WaypointPolicy(model_cfg, embeddings, load_pretrained=False)
-    policy.load_state_dict(ckpt["model"])
-    return policy.to(device).eval(), ckpt
 
 
 class PolicyAgent:
@@ -46,7 +32,7 @@ class PolicyAgent:
     action_space: Literal["waypoint", "lowlevel"] = "waypoint"
     needs_observations: bool = True  # it acts on the rendered panorama
 
-    def __init__(self, policy, navigator: str, instruction: str = "given", device: str = "cpu"):
+    def __init__(self, policy: WaypointPolicy, navigator: str, instruction: str = "given", device: str = "cpu"):
         self.policy, self.navigator, self.instruction, self.device = policy, navigator, instruction, device
         self._rnn = None
         self._mask = None
@@ -73,13 +59,16 @@ class PolicyAgent:
 @dataclass(frozen=True)
 class PolicyAgentFactory:
     """Picklable factory of `PolicyAgent`s. `rgb_size` / `depth_size` tell the evaluator the frame
-    sizes the model was trained with (its env must render at those)."""
+    sizes the model was trained with (its env must render at those); the checkpoint's model config
+    is read when the factory is made (a bad file fails there, naming it), the weights only in
+    `__call__`."""
 
     checkpoint: str
     navigator: str = "cn"
     instruction: str = "given"
     device: str = "cpu"
     torch_threads: int = 1
+    model_config: ModelConfig = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.navigator not in ("cn", "dn"):
@@ -88,33 +77,25 @@ class PolicyAgentFactory:
             raise ValueError(f"policy agent: instruction must be one of {INSTRUCTION_MODES}, got {self.instruction!r}")
         if not Path(self.checkpoint).is_file():
             raise FileNotFoundError(f"{self.checkpoint}: checkpoint not found")
-
-    @cached_property
-    def _model_config(self) -> dict:
-        from waypoint_vln.train.checkpoint import load_checkpoint
-
-        return load_checkpoint(self.checkpoint)["config"]["model"]
+        try:
+            config = ModelConfig.from_dict(Checkpoint.read(self.checkpoint).model_config)
+        except ModelConfigError as e:
+            raise DataFileError(f"{self.checkpoint}: {e}") from e
+        object.__setattr__(self, "model_config", config)
 
     @property
     def rgb_size(self) -> int:
-        return int(self._model_config["rgb_size"])
+        return self.model_config.rgb_size
 
     @property
     def depth_size(self) -> int:
-        return int(self._model_config["depth_size"])
+        return self.model_config.depth_size
 
     def __call__(self) -> PolicyAgent:
         if self.torch_threads > 0:
             torch.set_num_threads(self.torch_threads)
-        policy, _ = load_policy(self.checkpoint, self.device)
+        policy = WaypointPolicy.load(self.checkpoint, self.device)
         return PolicyAgent(policy, self.navigator, self.instruction, self.device)
-
-    def __getstate__(self) -> dict:
-        return {k: getattr(self, k) for k in ("checkpoint", "navigator", "instruction", "device", "torch_threads")}
-
-    def __setstate__(self, state: dict) -> None:
-        for k, v in state.items():
-            object.__setattr__(self, k, v)
 
 
 def policy_agent_factory(checkpoint: Path | str, navigator: str = "cn", instruction: str = "given",

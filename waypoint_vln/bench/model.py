@@ -11,6 +11,8 @@ import time
 
 import numpy as np
 
+from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES
+
 THREADS = 2
 NUM_ENVS = 8
 ROLLOUT_STEPS = 16
@@ -24,14 +26,14 @@ def _observations(torch, num_envs: int, rgb_size: int, depth_size: int, lead: tu
     shape = (*lead, num_envs)
     tokens = torch.randint(1, VOCAB_SIZE, (*shape, 200), generator=g)
     tokens[..., 27:] = 0  # R2R's mean instruction length is 26.6 tokens
-    angles = torch.arange(12) * (math.pi / 6)
+    angles = torch.arange(NUM_FRAMES) * FRAME_SPACING_RAD
     return {
-        "rgb": torch.randint(0, 256, (*shape, 12, rgb_size, rgb_size, 3), generator=g, dtype=torch.uint8),
-        "depth": torch.rand((*shape, 12, depth_size, depth_size, 1), generator=g),
+        "rgb": torch.randint(0, 256, (*shape, NUM_FRAMES, rgb_size, rgb_size, 3), generator=g, dtype=torch.uint8),
+        "depth": torch.rand((*shape, NUM_FRAMES, depth_size, depth_size, 1), generator=g),
         "instruction": tokens,
-        "angle_features": torch.stack([angles.sin(), angles.cos()], -1).expand(*shape, 12, 2).contiguous(),
+        "angle_features": torch.stack([angles.sin(), angles.cos()], -1).expand(*shape, NUM_FRAMES, 2).contiguous(),
         "prev_action": torch.rand((*shape, 4), generator=g),
-        "prev_frame": torch.randint(0, 12, shape, generator=g),
+        "prev_frame": torch.randint(0, NUM_FRAMES, shape, generator=g),
     }
 
 

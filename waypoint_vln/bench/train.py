@@ -29,7 +29,8 @@ def _config(data_dir: Path, out_dir: Path, num_envs: int):
 def _il(cfg, episodes: int, steps: int) -> dict:
     import torch
 
-    from waypoint_vln.train.il import ILTrainer, collect_round, make_envs
+    from waypoint_vln.train.builders import make_envs
+    from waypoint_vln.train.il import ILTrainer, collect_round
 
     trainer = ILTrainer(cfg, progress=False)
     envs = make_envs(cfg, cfg.train.split, cfg.train.num_envs)

@@ -67,9 +67,10 @@ def write_scene_picture(scene, out: Path, xz: tuple[float, float] | None, headin
     import numpy as np
 
     from waypoint_vln.fileio import atomic_write_bytes
+    from waypoint_vln.geometry import FRAME_SPACING_DEG, NUM_FRAMES
     from waypoint_vln.sim.maps import draw_pose, draw_scene_map
     from waypoint_vln.sim.navmesh import WalkableGrid
-    from waypoint_vln.sim.render import FRAME_STEP_DEG, N_FRAMES, PanoramaRenderer
+    from waypoint_vln.sim.render import PanoramaRenderer
 
     grid = WalkableGrid.from_mesh(scene.mesh)
     if xz is None:
@@ -91,12 +92,12 @@ def write_scene_picture(scene, out: Path, xz: tuple[float, float] | None, headin
     draw_pose(ax_map, position, heading)
     ax_map.set_title(f"{scene.name}  pose x={position[0]:.2f} z={position[2]:.2f} "
                      f"heading={math.degrees(heading):.0f} deg")
-    for i in range(N_FRAMES):
+    for i in range(NUM_FRAMES):
         for block, (key, cmap) in enumerate((("rgb", None), ("depth", "gray"))):
             ax = fig.add_subplot(spec[2 * block + i // 6, 2 + i % 6])
             image = frames[key][i] if key == "rgb" else frames[key][i, ..., 0]
             ax.imshow(image, cmap=cmap, vmin=0.0 if cmap else None, vmax=1.0 if cmap else None)
-            ax.set_title(f"{key} {i}: +{i * FRAME_STEP_DEG:.0f} deg", fontsize=7)
+            ax.set_title(f"{key} {i}: +{i * FRAME_SPACING_DEG:.0f} deg", fontsize=7)
             ax.axis("off")
     fig.tight_layout()
     buffer = io.BytesIO()

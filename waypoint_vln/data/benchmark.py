@@ -35,6 +35,7 @@ from waypoint_vln.data.episodes import Episode, Goal, GroundTruth, Instruction, 
 from waypoint_vln.data.instructions import check_vocabulary, generate_instructions, resample_path
 from waypoint_vln.data.vocab import r2r_vocab
 from waypoint_vln.fileio import write_json
+from waypoint_vln.task import SUCCESS_DISTANCE
 
 SPLITS = ("train", "val_seen", "val_unseen", "test")
 WITHHELD_SPLIT = "test_withheld"
@@ -42,7 +43,6 @@ MIN_GEODESIC, MAX_GEODESIC = 5.0, 20.0
 """Geodesic start-goal distance range of an episode, metres."""
 GEODESIC_SCALE = 4.0
 """Target geodesic distance = MIN_GEODESIC + Exp(GEODESIC_SCALE) (clipped), metres."""
-GOAL_RADIUS = 3.0
 REFERENCE_SPACING = 2.0
 """Target distance (metres of path) between consecutive reference-path points."""
 INSTRUCTIONS_PER_PATH = 3
@@ -126,7 +126,7 @@ class PathRecord:
 
 def house_seed(seed: int, k: int) -> int:
     """The `generate_house` seed of scene k (from the seed tree)."""
-    return int(seeding.seed_sequence(seed, 3, k).generate_state(1)[0])
+    return int(seeding.seed_sequence(seed, seeding.DataStream.HOUSE, k).generate_state(1)[0])
 
 
 def scene_id_of(name: str) -> str:
@@ -304,7 +304,7 @@ def generate_scene(out_dir: str, seed: int, k: int, counts: dict[str, int]) -> t
     rooms = _room_raster(scene, sim.grid)
     landmarks = _landmark_cells(scene, sim.grid)
     visible = make_visibility(scene.mesh)
-    rng = seeding.rng(seed, 4, k)
+    rng = seeding.rng(seed, seeding.DataStream.SCENE_PATHS, k)
     out: dict[str, list[PathRecord]] = {}
     taken: list[tuple[np.ndarray, np.ndarray]] = []
     for split, wanted in counts.items():
@@ -347,7 +347,7 @@ def _episodes(split: str, scene_paths: list[tuple[str, list[PathRecord]]], next_
                     instruction=Instruction(text, vocab.encode(text)),
                 )
                 if with_goals:
-                    ep.goals = [Goal(list(record.goal), GOAL_RADIUS)]
+                    ep.goals = [Goal(list(record.goal), SUCCESS_DISTANCE)]
                     ep.reference_path = record.reference_path
                     ep.info = {"geodesic_distance": record.geodesic}
                 episodes.append(ep)

@@ -22,6 +22,7 @@ import numpy as np
 
 from waypoint_vln.data.vocab import MAX_INSTRUCTION_TOKENS, Vocab, VocabError
 from waypoint_vln.fileio import DataFileError, read_json, write_json
+from waypoint_vln.task import SUCCESS_DISTANCE
 
 TEST_SPLIT = "test"
 """The split whose episodes carry no goals (VLN-CE's leaderboard split)."""
@@ -43,8 +44,8 @@ class EpisodeFormatError(DataFileError):
 class Goal:
     position: list[float]
     """[x, y, z] metres."""
-    radius: float = 3.0
-    """Success radius in metres."""
+    radius: float = SUCCESS_DISTANCE
+    """Success radius in metres (the file's `radius`; default `waypoint_vln.task.SUCCESS_DISTANCE`)."""
 
 
 @dataclass
@@ -181,7 +182,7 @@ def episode_from_json(obj: Any, file: str | Path = "<episode>") -> Episode:
         position = _vector(file, eid, f"goals[{i}].position", goal.get("position"), 3)
         if "radius" in goal and not _is_number(goal["radius"]):
             raise EpisodeFormatError(file, eid, f"goals[{i}].radius", f"expected a number, got {_short(goal['radius'])}")
-        goals.append(Goal(position, goal.get("radius", 3.0)))
+        goals.append(Goal(position, goal.get("radius", SUCCESS_DISTANCE)))
     path = _typed(file, eid, obj, "reference_path", list, "a list") if "reference_path" in obj else []
     for i, point in enumerate(path):
         _vector(file, eid, f"reference_path[{i}]", point, 3)

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from waypoint_vln.data.vocab import Vocab, r2r_vocab
+from waypoint_vln.geometry import wrap_angle
+from waypoint_vln.task import SUCCESS_DISTANCE
 
 SAMPLE_STEP = 0.1
 """Metres between the path samples used to find rooms and landmarks."""
@@ -43,8 +45,6 @@ STOP_DISTANCE = 1.0
 """Max horizontal distance (m) between the stop landmark's box and the goal."""
 STOP_LANDMARK_SIZE = 2.5
 """Max horizontal extent (m) of a stop landmark (so stopping by it lands near the goal)."""
-SUCCESS_RADIUS = 3.0
-"""A goal room without a stop landmark is enough only when all of it lies within this radius."""
 ADJACENT_GAP = 0.3
 """Rooms whose polygons are closer than this (m) count as neighbours."""
 EYE_HEIGHT = 1.25
@@ -92,10 +92,6 @@ class RoutePlan:
 def _heading(d: np.ndarray) -> float:
     """Heading (rad, CCW positive, 0 = -z) of a horizontal direction (dx, dz)."""
     return math.atan2(-d[0], -d[1])
-
-
-def _wrap(a: float) -> float:
-    return math.remainder(a, 2 * math.pi)
 
 
 def resample_path(path: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -161,7 +157,7 @@ def _turns(path: np.ndarray) -> list[tuple[float, float]]:
         return []
     headings = [_heading(d) for d in seg]
     cum = np.cumsum(length)
-    corners = [(float(cum[i]), _wrap(headings[i + 1] - headings[i])) for i in range(len(seg) - 1)]
+    corners = [(float(cum[i]), wrap_angle(headings[i + 1] - headings[i])) for i in range(len(seg) - 1)]
     clusters: list[list[float]] = []
     for at, angle in corners:
         if clusters and at - clusters[-1][0] < TURN_CLUSTER:
@@ -213,7 +209,7 @@ def _room_phrase(scene, room, previous, seen_types: set[str], entry_xz: np.ndarr
         return words
 
     def bearing(r) -> float:
-        return _wrap(_heading(r.centroid - entry_xz) - heading)
+        return wrap_angle(_heading(r.centroid - entry_xz) - heading)
 
     own, others = bearing(room), [bearing(r) for r in rivals]
     if own > max(others):
@@ -253,7 +249,7 @@ def plan_route(scene, path: np.ndarray, start_heading: float, is_visible: Visibi
     events: list[Event] = []
 
     first = points[min(len(points) - 1, int(0.5 / SAMPLE_STEP))] - points[0]
-    turn = _turn_words(_wrap(_heading(first[[0, 2]]) - start_heading))
+    turn = _turn_words(wrap_angle(_heading(first[[0, 2]]) - start_heading))
     if turn is not None:
         events.append(Event("start_turn", 0.0, turn=turn))
     for at, angle in _turns(path):
@@ -308,7 +304,7 @@ def _passed_landmarks(scene, room, points, s, s_in, s_out, length, is_visible) -
     _, obj, i = best
     j = min(i + 2, len(xz) - 1)
     d = xz[j] - xz[max(j - 4, 0)]
-    side = _wrap(_heading(obj.center[[0, 2]] - xz[i]) - _heading(d))
+    side = wrap_angle(_heading(obj.center[[0, 2]] - xz[i]) - _heading(d))
     needed = _color_needed(obj, others)
     return [Event("pass", float(stretch_s[i]), thing=obj.category, color=obj.color, color_needed=needed,
                   side="left" if side > 0 else "right")]
@@ -328,7 +324,7 @@ def _stop_event(scene, goal_room, goal: np.ndarray, length: float) -> Event | No
         return Event("stop", length, thing=obj.category, color=obj.color, color_needed=needed,
                      room=room_words(goal_room.type), room_type=room_words(goal_room.type))
     far = np.linalg.norm(goal_room.polygon - goal[[0, 2]], axis=1).max()
-    if far <= SUCCESS_RADIUS:
+    if far <= SUCCESS_DISTANCE:  # the whole room lies within the success radius
         return Event("stop_room", length, room=room_words(goal_room.type), room_type=room_words(goal_room.type))
     return None
 

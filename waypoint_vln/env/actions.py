@@ -2,7 +2,8 @@
 
 Units: r in metres, every angle in radians, counter-clockwise (left) positive, relative to the
 agent's heading. A waypoint action's target is `position + r * forward(heading + theta)`.
-`theta` decomposes as `frame * 30 deg + offset` (panorama frame i faces heading + i * 30 deg).
+`theta` decomposes as `frame * 30 deg + offset` (panorama frame i faces heading + i * 30 deg; the
+frame count, spacing and `wrap_angle` live in `waypoint_vln.geometry`).
 """
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+
+from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES, wrap_angle
 
 # VLN-CE low-level actions.
 STOP = 0
@@ -21,16 +24,6 @@ FORWARD_STEP_M = 0.25
 """Distance of one MOVE_FORWARD (metres)."""
 TURN_STEP_RAD = math.radians(15.0)
 """Angle of one TURN_LEFT / TURN_RIGHT (radians)."""
-
-NUM_FRAMES = 12
-FRAME_SPACING_RAD = 2.0 * math.pi / NUM_FRAMES
-"""Angle between consecutive panorama frames (30 deg, in radians)."""
-
-
-def wrap_angle(angle: float) -> float:
-    """`angle` (radians) wrapped into [-pi, pi)."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
-
 
 def decompose_theta(theta: float) -> tuple[int, float]:
     """(frame, offset): the panorama frame nearest to `theta` and the remainder in [-15, 15) deg.
@@ -79,7 +72,7 @@ class WaypointAction:
     def from_frame(cls, frame: int, offset: float, r: float) -> WaypointAction:
         """A waypoint given as the model predicts it: frame index, offset (radians), distance (m).
 
-        theta = wrap(frame * 30 deg + offset), in [-pi, pi)."""
+        theta = wrap_angle(frame * 30 deg + offset), in (-pi, pi]."""
         theta = wrap_angle(frame * FRAME_SPACING_RAD + offset)
         return cls(stop=False, r=float(r), theta=theta, frame=int(frame), offset=float(offset))
 

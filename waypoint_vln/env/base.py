@@ -23,10 +23,11 @@ import gymnasium
 import numpy as np
 
 from waypoint_vln import seeding
-from waypoint_vln.env.actions import FRAME_SPACING_RAD, NUM_FRAMES
 from waypoint_vln.env.map_view import top_down_picture
 from waypoint_vln.env.records import Trajectory
 from waypoint_vln.env.spaces import observation_space
+from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES
+from waypoint_vln.task import SUCCESS_DISTANCE
 
 if TYPE_CHECKING:
     from waypoint_vln.data.episodes import Episode
@@ -56,8 +57,9 @@ class EnvConfig:
     """Waypoint steps per episode before truncation (WaypointNavEnv)."""
     max_lowlevel_steps: int = 500
     """Low-level actions per episode before truncation (LowLevelNavEnv and the discrete navigator)."""
-    success_distance: float = 3.0
-    """STOP counts as success when the geodesic distance to the goal is below this (metres)."""
+    success_distance: float = SUCCESS_DISTANCE
+    """STOP counts as success when the geodesic distance to the goal is below this (metres; default
+    `waypoint_vln.task.SUCCESS_DISTANCE`, 3.0, VLN-CE's). The evaluator scores with the same value."""
     success_reward: float = 2.5
     """Reward for a successful STOP."""
     slack_reward: float = -0.05

@@ -17,7 +17,6 @@ from gymnasium import spaces
 
 from waypoint_vln.env.actions import (
     FORWARD_STEP_M,
-    FRAME_SPACING_RAD,
     LOWLEVEL_ACTION_NAMES,
     MOVE_FORWARD,
     STOP,
@@ -28,6 +27,7 @@ from waypoint_vln.env.actions import (
 )
 from waypoint_vln.env.base import NavEnvBase
 from waypoint_vln.env.navigators import execute_lowlevel
+from waypoint_vln.geometry import FRAME_SPACING_RAD
 
 _EQUIVALENT_WAYPOINT = {MOVE_FORWARD: (FORWARD_STEP_M, 0.0), TURN_LEFT: (0.0, TURN_STEP_RAD), TURN_RIGHT: (0.0, -TURN_STEP_RAD)}
 

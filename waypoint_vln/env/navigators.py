@@ -31,9 +31,9 @@ from waypoint_vln.env.actions import (
     TURN_RIGHT,
     TURN_STEP_RAD,
     WaypointAction,
-    wrap_angle,
 )
 from waypoint_vln.env.records import Trajectory
+from waypoint_vln.geometry import wrap_angle
 from waypoint_vln.sim import agent as motion
 
 if TYPE_CHECKING:

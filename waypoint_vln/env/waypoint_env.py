@@ -18,10 +18,11 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from waypoint_vln.env.actions import FRAME_SPACING_RAD, WaypointAction
+from waypoint_vln.env.actions import WaypointAction
 from waypoint_vln.env.base import EnvConfig, EnvStateError, NavEnvBase
 from waypoint_vln.env.navigators import make_navigator
 from waypoint_vln.env.spaces import waypoint_action_from_sample, waypoint_action_space
+from waypoint_vln.geometry import FRAME_SPACING_RAD
 from waypoint_vln.sim.agent import forward_vector
 
 __all__ = ["EnvConfig", "EnvStateError", "WaypointNavEnv"]

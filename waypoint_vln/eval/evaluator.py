@@ -11,7 +11,8 @@ Run directory:
   the trajectory record (positions, headings, actions, waypoints, commands, stopped, collisions)
   and `metrics` (docs/metrics.md).
 - `summary.json`: mean of every metric over the episodes (VLN-CE `stats_*.json` style, flat) plus
-  `num_episodes`; `summary.md`: the same as a markdown table; `run.json`: what was run.
+  `num_episodes` and `success_distance` (the success radius in metres the run scored with);
+  `summary.md`: the same as a markdown table; `run.json`: what was run.
 - `predictions.json`: VLN-CE leaderboard format {episode_id: [{"position", "heading", "stop"}]},
   one entry per recorded pose from the start state; `stop` is true on the last entry of an episode
   that called STOP.
@@ -32,12 +33,13 @@ from typing import Any
 import numpy as np
 
 from waypoint_vln.agents.base import needs_observations
-from waypoint_vln.env.base import EnvConfig
-from waypoint_vln.eval.metrics import DTW_METHODS, SUCCESS_DISTANCE, episode_metrics, path_length
+from waypoint_vln.env.base import EVAL_ALLOW_SLIDING, EnvConfig
+from waypoint_vln.eval.metrics import DTW_METHODS, episode_metrics, path_length
 from waypoint_vln.eval.motion_model import MotionModel, execution_time
 from waypoint_vln.eval.sct import RRTStarConfig, minimal_time, sct
 from waypoint_vln.fileio import atomic_write_text, read_json, write_json
 from waypoint_vln.progress import ProgressBar
+from waypoint_vln.task import SUCCESS_DISTANCE
 
 METRICS = (
     ("path_length", "TL", "m"),
@@ -63,8 +65,8 @@ class EvalConfig:
 
     navigator: str = "cn"
     """Navigator of the waypoint env: "cn" (continuous) or "dn" (discrete); unused for low-level agents."""
-    allow_sliding: bool = True
-    """Slide along obstacles (VLN-CE evaluates with sliding on)."""
+    allow_sliding: bool = EVAL_ALLOW_SLIDING
+    """Slide along obstacles (default: on, as VLN-CE evaluates; `env.base.EVAL_ALLOW_SLIDING`)."""
     rgb_size: int = EnvConfig.rgb_size
     """Side of each RGB frame (pixels; default: `EnvConfig`'s, 48); must match what a learned
     agent was trained with."""
@@ -72,6 +74,10 @@ class EvalConfig:
     """Side of each depth frame (pixels; default: `EnvConfig`'s, 48)."""
     max_waypoint_steps: int = 200
     max_lowlevel_steps: int = 500
+    success_distance: float = SUCCESS_DISTANCE
+    """Success radius (metres; default `waypoint_vln.task.SUCCESS_DISTANCE`, VLN-CE's 3.0). The env's
+    success, SR / SPL / SDTW, nDTW's normaliser and the RRT* goal region all use it; `summary.json`
+    records it as `success_distance`."""
     dtw_method: str = "exact"
     """nDTW: "exact" DTW or VLN-CE's "fastdtw" approximation."""
     robot: str = "locobot-movebase"
@@ -86,6 +92,8 @@ class EvalConfig:
             raise ValueError(f"EvalConfig.navigator: expected 'cn' or 'dn', got {self.navigator!r}")
         if self.dtw_method not in DTW_METHODS:
             raise ValueError(f"EvalConfig.dtw_method: expected one of {DTW_METHODS}, got {self.dtw_method!r}")
+        if not self.success_distance > 0:
+            raise ValueError(f"EvalConfig.success_distance: must be > 0 metres, got {self.success_distance!r}")
 
 
 # ---------------------------------------------------------------- built-in agents
@@ -144,12 +152,13 @@ class _EpisodeRunner:
         self.ground_truth = ground_truth
         self.config = config
         self.model = MotionModel.load(config.robot)
-        self.rrt = RRTStarConfig(iterations=config.rrt_iterations)
+        self.rrt = RRTStarConfig(iterations=config.rrt_iterations, success_distance=config.success_distance)
         self.sct_cache = sct_cache
         env_config = EnvConfig(
             navigator=config.navigator, allow_sliding=config.allow_sliding, rgb_size=config.rgb_size,
             depth_size=config.depth_size, max_waypoint_steps=config.max_waypoint_steps,
-            max_lowlevel_steps=config.max_lowlevel_steps, render=needs_observations(self.agent),
+            max_lowlevel_steps=config.max_lowlevel_steps, success_distance=config.success_distance,
+            render=needs_observations(self.agent),
         )
         if self.agent.action_space == "waypoint":
             from waypoint_vln.env.waypoint_env import WaypointNavEnv as env_class
@@ -187,7 +196,7 @@ class _EpisodeRunner:
         truth = self.ground_truth.get(str(episode.episode_id))
         reference = truth.locations if truth is not None else episode.reference_path
         metrics.update(episode_metrics(trajectory.positions, distances, trajectory.stopped, float(distances[0]),
-                                       reference, SUCCESS_DISTANCE, self.config.dtw_method))
+                                       reference, self.config.success_distance, self.config.dtw_method))
         if self.config.compute_sct:
             t = minimal_time(sim, episode, self.model, self.rrt, self.sct_cache)
             metrics["minimal_time"] = t if math.isfinite(t) else None
@@ -328,7 +337,7 @@ def evaluate(
                     bar.advance()
     seconds = time.perf_counter() - started
     ordered = [records[i] for i in ids]
-    summary = summarize(ordered)
+    summary = {**summarize(ordered), "success_distance": config.success_distance}
     atomic_write_text(out_dir / "episodes.jsonl", "".join(json.dumps(r) + "\n" for r in ordered))
     write_json(out_dir / "summary.json", summary, indent=2)
     atomic_write_text(out_dir / "summary.md", markdown_table({out_dir.name or "run": summary}))

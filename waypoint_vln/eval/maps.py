@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from waypoint_vln.eval.metrics import SUCCESS_DISTANCE
 from waypoint_vln.fileio import atomic_write_bytes
+from waypoint_vln.task import SUCCESS_DISTANCE
 
 MAX_ARROWS = 40
 """At most this many pose arrows per map (low-level trajectories are subsampled)."""

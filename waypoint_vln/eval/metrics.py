@@ -11,8 +11,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-SUCCESS_DISTANCE = 3.0
-"""VLN-CE success radius in metres (success is strictly closer than this)."""
+from waypoint_vln.task import SUCCESS_DISTANCE, spl
 
 DTW_METHODS = ("exact", "fastdtw")
 
@@ -175,14 +174,13 @@ def episode_metrics(
     ne = float(d[-1])
     success = float(bool(stopped) and ne < success_distance)
     ndtw_value = ndtw(p, reference, dtw_method, success_distance)
-    denominator = max(start_distance, tl)
     return {
         "path_length": tl,
         "distance_to_goal": ne,
         "oracle_distance_to_goal": float(d.min()),
         "oracle_success": float(d.min() < success_distance),
         "success": success,
-        "spl": success * (start_distance / denominator if denominator > 0 else 1.0),
+        "spl": spl(success, start_distance, tl),
         "ndtw": ndtw_value,
         "sdtw": success * ndtw_value,
     }

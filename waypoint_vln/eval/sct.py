@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from waypoint_vln.eval.metrics import SUCCESS_DISTANCE
 from waypoint_vln.eval.motion_model import MotionModel
 from waypoint_vln.fileio import DataFileError, read_json, write_json
+from waypoint_vln.task import SUCCESS_DISTANCE
 
 
 @dataclasses.dataclass(frozen=True)

@@ -22,10 +22,8 @@ from functools import cached_property
 import torch
 from torch import Tensor
 
-NUM_FRAMES = 12
-"""Panorama frames; frame i faces i * 30 degrees counter-clockwise of the agent heading."""
-FRAME_SPACING = 2.0 * math.pi / NUM_FRAMES
-"""Angle between neighbouring frames (radians)."""
+from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES, wrap_angle
+
 STOP_INDEX = NUM_FRAMES
 """Index of the STOP entry in the Pano logits (after the 12 frame entries)."""
 
@@ -395,11 +393,6 @@ class FixedValue:
 ComponentDistribution = TruncatedNormal | BinnedCategorical | FixedValue
 
 
-def wrap_angle(theta: Tensor) -> Tensor:
-    """Wrap radians into (-pi, pi]."""
-    return math.pi - torch.remainder(math.pi - theta, 2.0 * math.pi)
-
-
 @dataclass
 class WaypointActionBatch:
     """A batch of waypoint actions as tensors (all shape [N]).
@@ -416,7 +409,7 @@ class WaypointActionBatch:
 
     @property
     def theta(self) -> Tensor:
-        theta = wrap_angle(self.frame.clamp(min=0).to(self.offset.dtype) * FRAME_SPACING + self.offset)
+        theta = wrap_angle(self.frame.clamp(min=0).to(self.offset.dtype) * FRAME_SPACING_RAD + self.offset)
         return torch.where(self.stop, torch.zeros_like(theta), theta)
 
     @property

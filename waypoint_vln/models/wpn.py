@@ -24,17 +24,22 @@ step's episode, 0 = first step of an episode) zero the whole state before it is 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from waypoint_vln.fileio import DataFileError
+from waypoint_vln.geometry import NUM_FRAMES
 from waypoint_vln.models.attention import Attention
-from waypoint_vln.models.distributions import NUM_FRAMES, WaypointActionBatch, WaypointDistribution
+from waypoint_vln.models.checkpoint import Checkpoint
+from waypoint_vln.models.distributions import WaypointActionBatch, WaypointDistribution
 from waypoint_vln.models.encoders import (
     CompactEncoder,
     DDPPODepthEncoder,
@@ -122,6 +127,15 @@ class ModelConfig:
     """Floor (degrees) added to the continuous offset sigma."""
     min_distance_sigma: float = 0.02
     """Floor (m) added to the continuous distance sigma."""
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> ModelConfig:
+        """The config of a plain dict (e.g. a checkpoint's `model_config`); unknown keys are an error."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise ModelConfigError(f"model config: unknown key(s) {', '.join(unknown)}")
+        return cls(**values)
 
     @property
     def kind(self) -> str:
@@ -239,6 +253,56 @@ class WaypointPolicy(nn.Module):
             config.distance, head_in, squash="sigmoid", low=config.min_distance, high=config.max_distance,
             bins=config.distance_values, fixed=config.fixed_distance, min_sigma=config.min_distance_sigma)
         self.value_head = nn.Linear(h, 1)
+
+    # ---- checkpoints (models/checkpoint.py) ---------------------------------------------------
+    @property
+    def vocab_size(self) -> int:
+        """Rows of the instruction embedding matrix."""
+        return int(self.instruction_encoder.embedding.num_embeddings)
+
+    @property
+    def embedding_dim(self) -> int:
+        """Columns of the instruction embedding matrix (word-vector size)."""
+        return int(self.instruction_encoder.embedding.embedding_dim)
+
+    def checkpoint(self, **trainer_fields: Any) -> Checkpoint:
+        """This policy's `Checkpoint` record; `trainer_fields` are the record's trainer fields
+        (trainer, experiment, seed, benchmark, counters, metrics, resume)."""
+        return Checkpoint(model_config=dataclasses.asdict(self.config), model_state=self.state_dict(),
+                          vocab_size=self.vocab_size, embedding_dim=self.embedding_dim, **trainer_fields)
+
+    def save(self, path: str | Path, **trainer_fields: Any) -> Path:
+        """Write this policy's checkpoint atomically (see `checkpoint`); returns `path`."""
+        return self.checkpoint(**trainer_fields).write(path)
+
+    @classmethod
+    def from_checkpoint(cls, ckpt: Checkpoint, source: str | Path = "checkpoint") -> WaypointPolicy:
+        """The policy of a checkpoint record (train mode, on the CPU; no pretrained weight files
+        are read). `source` names the record in errors."""
+        try:
+            config = ModelConfig.from_dict(ckpt.model_config)
+            policy = cls(config, torch.zeros(ckpt.vocab_size, ckpt.embedding_dim), load_pretrained=False)
+        except (ModelConfigError, TypeError) as e:
+            raise DataFileError(f"{source}: {e}") from e
+        policy.load_weights(ckpt, source)
+        return policy
+
+    @classmethod
+    def load(cls, path: str | Path, device: torch.device | str = "cpu") -> WaypointPolicy:
+        """The policy saved at `path`, on `device`, in eval mode."""
+        return cls.from_checkpoint(Checkpoint.read(path, map_location=device), path).to(device).eval()
+
+    def load_weights(self, ckpt: Checkpoint, source: str | Path = "checkpoint") -> None:
+        """Copy a checkpoint's weights into this policy (e.g. `train.init_checkpoint`); the
+        architecture and vocabulary size must match (DataFileError naming `source` otherwise)."""
+        if ckpt.vocab_size != self.vocab_size:
+            raise DataFileError(f"{source}: its vocabulary has {ckpt.vocab_size} words, this policy's {self.vocab_size}; "
+                                f"train on the same benchmark")
+        try:
+            self.load_state_dict(ckpt.model_state)
+        except RuntimeError as e:
+            first = str(e).strip().splitlines()[-1].strip()
+            raise DataFileError(f"{source}: its weights do not fit this model config ({first})") from e
 
     # ---- recurrent state -------------------------------------------------------------------
     @property

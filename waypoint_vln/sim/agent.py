@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from waypoint_vln.geometry import wrap_angle
 from waypoint_vln.sim.navmesh import WalkableGrid
 
 #: Sub-step length as a fraction of the grid cell (<= 1/2, so no cell is skipped).
@@ -35,12 +36,6 @@ class AgentState:
     def rotation(self) -> list[float]:
         """The heading as a VLN-CE quaternion [x, y, z, w]."""
         return heading_to_quaternion(self.heading)
-
-
-def wrap_angle(angle: float) -> float:
-    """`angle` (radians) wrapped to (-pi, pi]."""
-    wrapped = math.remainder(angle, 2 * math.pi)
-    return math.pi if wrapped == -math.pi else wrapped
 
 
 def forward_vector(heading: float) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Panoramic RGB-D by Embree ray casting (embreex).
 
-`PanoramaRenderer(scene, ...).render(position, heading)` returns 12 frames; frame i looks along
-heading + i * 30 deg (counter-clockwise seen from above, frame 3 to the left), 90 deg horizontal
+`PanoramaRenderer(scene, ...).render(position, heading)` returns `NUM_FRAMES` (12) frames; frame i looks
+along heading + i * `FRAME_SPACING_DEG` (30 deg, `waypoint_vln.geometry`) (counter-clockwise seen from above, frame 3 to the left), 90 deg horizontal
 field of view, pinhole camera `camera_height` metres above `position` (a floor point), image row 0
 at the top. Depth is z-depth (distance along the frame's optical axis, not along the ray) in
 metres, clipped to [0, depth_max] and divided by depth_max; a ray that hits nothing reads 1.0.
@@ -23,10 +23,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from waypoint_vln.geometry import FRAME_SPACING_DEG, NUM_FRAMES
 from waypoint_vln.sim.scene import Scene, SceneError
 
-N_FRAMES = 12
-FRAME_STEP_DEG = 30.0
 AMBIENT = 0.5  # shade = AMBIENT + (1 - AMBIENT) * |normal . light|
 LIGHT_DIRECTION = np.array([0.4, 1.0, 0.25]) / np.linalg.norm([0.4, 1.0, 0.25])
 CEILING_RGB = (235, 235, 230)
@@ -47,8 +46,8 @@ def camera_directions(size: tuple[int, int], hfov_deg: float, heading: float = 0
     Frame i looks along heading + i * 30 deg; each direction has unit component along its
     frame's optical axis (so a hit distance along it is the z-depth)."""
     layout = _Layout(size, hfov_deg)
-    out = np.empty((N_FRAMES * layout.per_frame, 3), np.float32)
-    layout.rotate(heading, 0, N_FRAMES, out)
+    out = np.empty((NUM_FRAMES * layout.per_frame, 3), np.float32)
+    layout.rotate(heading, 0, NUM_FRAMES, out)
     return out
 
 
@@ -101,8 +100,8 @@ class PanoramaRenderer:
     def directions(self, size: tuple[int, int], heading: float = 0.0) -> np.ndarray:
         """float32[12 * H * W, 3] world ray directions at `heading` (a new array)."""
         layout = self._layout(size)
-        out = np.empty((N_FRAMES * layout.per_frame, 3), np.float32)
-        layout.rotate(heading, 0, N_FRAMES, out)
+        out = np.empty((NUM_FRAMES * layout.per_frame, 3), np.float32)
+        layout.rotate(heading, 0, NUM_FRAMES, out)
         return out
 
     def _layout(self, size: tuple[int, int]) -> _Layout:
@@ -126,8 +125,8 @@ class PanoramaRenderer:
         heading = float(heading)
         if not math.isfinite(heading):
             raise ValueError(f"PanoramaRenderer: heading must be finite radians, got {heading!r}")
-        rgb = np.empty((N_FRAMES, *self.rgb_size, 3), np.uint8)
-        depth = np.empty((N_FRAMES, *self.depth_size, 1), np.float32)
+        rgb = np.empty((NUM_FRAMES, *self.rgb_size, 3), np.uint8)
+        depth = np.empty((NUM_FRAMES, *self.depth_size, 1), np.float32)
         jobs = [(self.rgb_size, rgb, depth if self.depth_size == self.rgb_size else None)]
         if self.depth_size != self.rgb_size:
             jobs.append((self.depth_size, None, depth))
@@ -135,14 +134,14 @@ class PanoramaRenderer:
         for size, rgb_out, depth_out in jobs:
             layout = self._layout(size)
             per_frame = size[0] * size[1]
-            bounds = np.linspace(0, N_FRAMES, self.threads + 1).round().astype(int)
+            bounds = np.linspace(0, NUM_FRAMES, self.threads + 1).round().astype(int)
             for f0, f1 in zip(bounds[:-1], bounds[1:], strict=True):
                 if f1 > f0:
                     tasks.append((layout, f0, f1, per_frame, rgb_out, depth_out))
 
         # every ray starts at the camera: one row repeated with stride 0 (Embree reads it as a
         # [n, 3] array, identical results, no per-call fill of n origins)
-        origins = np.lib.stride_tricks.as_strided(origin, shape=(N_FRAMES * max(
+        origins = np.lib.stride_tricks.as_strided(origin, shape=(NUM_FRAMES * max(
             self.rgb_size[0] * self.rgb_size[1], self.depth_size[0] * self.depth_size[1]), 3), strides=(0, origin.itemsize))
 
         def run(task):
@@ -206,14 +205,14 @@ class _Layout:
         self.per_frame = h * w
         self.lx = np.ascontiguousarray(x.ravel(), dtype=np.float32)
         self.ly = np.ascontiguousarray(y.ravel(), dtype=np.float32)
-        self.directions = np.empty((N_FRAMES * self.per_frame, 3), np.float32)
-        self.directions.reshape(N_FRAMES, self.per_frame, 3)[:, :, 1] = self.ly
-        self.upward = np.tile(self.ly > 1e-6, N_FRAMES)  # rays that can reach a ceiling
+        self.directions = np.empty((NUM_FRAMES * self.per_frame, 3), np.float32)
+        self.directions.reshape(NUM_FRAMES, self.per_frame, 3)[:, :, 1] = self.ly
+        self.upward = np.tile(self.ly > 1e-6, NUM_FRAMES)  # rays that can reach a ceiling
 
     def rotate(self, heading: float, f0: int, f1: int, out: np.ndarray, set_y: bool = True) -> None:
         """out[:] = directions of frames f0..f1-1 at `heading` ((f1 - f0) * H * W rows);
         `set_y=False` leaves out's y column as it is (the layout's own buffer has it already)."""
-        angles = [heading + math.radians(FRAME_STEP_DEG * i) for i in range(f0, f1)]
+        angles = [heading + math.radians(FRAME_SPACING_DEG * i) for i in range(f0, f1)]
         c = np.array([math.cos(a) for a in angles], np.float32)[:, None]
         s = np.array([math.sin(a) for a in angles], np.float32)[:, None]
         frames = out.reshape(f1 - f0, self.per_frame, 3)

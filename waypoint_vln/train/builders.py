@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from pathlib import Path
 
@@ -19,11 +20,6 @@ from waypoint_vln.train.config import ExperimentConfig
 def build_policy(model: ModelConfig, split: Split) -> WaypointPolicy:
     """A fresh policy with the GloVe rows of `split.vocab` (and the encoders' pretrained weights)."""
     return WaypointPolicy(model, torch.as_tensor(glove_matrix(split.vocab)))
-
-
-def embedding_rows(policy: WaypointPolicy) -> int:
-    """Vocabulary size of a policy (stored in checkpoints so the policy can be rebuilt)."""
-    return int(policy.instruction_encoder.embedding.weight.shape[0])
 
 
 def expert_for(model: ModelConfig) -> WaypointExpert:
@@ -46,6 +42,15 @@ def make_env(cfg: ExperimentConfig, split_name: str, rank: int, index: int, num_
         episodes = episodes[: cfg.train.split_episodes]
     return WaypointNavEnv(cfg.env, episodes, split.scenes_dir, cfg.sim,
                           rng=seeding.env_rng(cfg.seed, rank, index, num_envs))
+
+
+def make_envs(cfg: ExperimentConfig, split_name: str, count: int, sliding: bool | None = None) -> list:
+    """`count` in-process envs over one split (IL collection needs the privileged `env.sim`);
+    `sliding` overrides `env.allow_sliding` (the periodic evaluation slides, as VLN-CE evaluates)."""
+    split = load_split(cfg.data_dir, split_name, check=False)
+    if sliding is not None:
+        cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, allow_sliding=sliding))
+    return [make_env(cfg, split_name, 0, i, count, split=split) for i in range(count)]
 
 
 def env_factories(cfg: ExperimentConfig, split_name: str, rank: int, num_envs: int) -> list:

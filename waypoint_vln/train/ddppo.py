@@ -9,39 +9,34 @@ once `ppo.sync_fraction` of the ranks have finished theirs, and all-reducing gra
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 import torch
 
 from waypoint_vln import seeding
-from waypoint_vln.data.episodes import load_split
-from waypoint_vln.env.vector import stack_observations
+from waypoint_vln.config import ConfigError
+from waypoint_vln.env.vector import SyncVectorEnv, VectorEnv, stack_observations
+from waypoint_vln.models.checkpoint import Checkpoint
 from waypoint_vln.progress import ProgressBar
-from waypoint_vln.train.checkpoint import (
-    capture_rng,
-    check_resume_config,
-    load_checkpoint,
-    restore_rng,
-    resume_point,
-    save_checkpoint,
-)
-from waypoint_vln.train.config import PPOConfig
+from waypoint_vln.task import spl
+from waypoint_vln.train.actor_critic import WaypointActorCritic
+from waypoint_vln.train.builders import env_factories
+from waypoint_vln.train.config import ExperimentConfig, PPOConfig
 from waypoint_vln.train.distributed import (
     DistributedContext,
     StragglerPreemption,
     all_reduce_gradients,
-    barrier,
     broadcast_parameters,
-    gather_objects,
     init_distributed,
     mean_over_ranks,
     sum_over_ranks,
 )
 from waypoint_vln.train.ppo import PolicyEvaluation, ppo_update
 from waypoint_vln.train.rollout import MiniBatch, RolloutStorage, TensorDict
-from waypoint_vln.train.scalars import ScalarLogger
 from waypoint_vln.train.signals import StopRequest
+from waypoint_vln.train.trainer import Trainer
 
 
 class EnvBatch(Protocol):
@@ -86,7 +81,7 @@ class EpisodeTracker:
     """Per-env sums of the reward and its terms, and the metrics of finished training episodes.
 
     Finished-episode metrics: `return` (sum of rewards), the summed reward terms, `success` (0/1),
-    `spl` (success * d0 / max(d0, path length); d0 from the reset info's `distance_to_goal`) and
+    `spl` (`waypoint_vln.task.spl`; d0 from the reset info's `distance_to_goal`) and
     `steps` (waypoint steps), each when the env reports what it needs.
     """
 
@@ -115,7 +110,7 @@ class EpisodeTracker:
                 d0, traj = self.start_distance[i], last.get("trajectory")
                 if traj is not None and d0 == d0:
                     tl = float(traj.path_length)
-                    episode["spl"] = episode["success"] * (d0 / max(d0, tl) if max(d0, tl) > 0 else 1.0)
+                    episode["spl"] = spl(episode["success"], d0, tl)
             self.finished.append(episode)
             self.sums[i] = dict.fromkeys(acc, 0.0)
             self.start_distance[i] = float(info.get("distance_to_goal", float("nan")))
@@ -264,8 +259,9 @@ class PPOTrainer:
 # ---------------------------------------------------------------- the DD-PPO run
 
 
-class PPORun:
-    """`waypoint-vln train` with `train.algorithm: ppo`, on one process or every torchrun rank.
+class PPORun(Trainer):
+    """`waypoint-vln train` with `train.algorithm: ppo`, on one process or every torchrun rank
+    (the skeleton is `trainer.Trainer`).
 
     Rank r steps `train.num_envs` envs (worker processes when `train.vector_workers` > 0) seeded
     from (seed, rank, env); rank 0 logs, evaluates on `train.eval_split` and writes checkpoints
@@ -273,147 +269,73 @@ class PPORun:
     optimiser, counters and RNGs; the envs start fresh episodes (their simulator state is not saved).
     """
 
-    def __init__(self, cfg, progress: bool = True, stop: StopRequest | None = None):
-        from waypoint_vln.train.actor_critic import WaypointActorCritic
-        from waypoint_vln.train.builders import build_policy, resolve_out_dir
+    kind = "ppo"
 
-        self.cfg = cfg
-        self.stop = stop or StopRequest()
-        self.ctx = init_distributed(cfg.train.device)
-        if cfg.train.torch_threads > 0:
-            torch.set_num_threads(cfg.train.torch_threads)
-        self.out_dir = resolve_out_dir(cfg)
-        self.progress = progress and self.ctx.is_main
-        torch.manual_seed(seeding.torch_seed(cfg.seed, 0))
-        self.train_split = load_split(cfg.data_dir, cfg.train.split, check=False)
-        self.policy = build_policy(cfg.model, self.train_split).to(self.ctx.device)
-        if cfg.train.init_checkpoint:
-            self.policy.load_state_dict(load_checkpoint(cfg.train.init_checkpoint)["model"])
+    def __init__(self, cfg: ExperimentConfig, progress: bool = True, stop: StopRequest | None = None):
+        super().__init__(cfg, init_distributed(cfg.train.device), progress, stop)
+        self.description = "DD-PPO"
         broadcast_parameters(self.policy, self.ctx)
         rank = self.ctx.rank
-        sampler = torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, 1, rank))
+        sampler = torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, seeding.TorchStream.PPO_ACTIONS, rank))
         self.actor_critic = WaypointActorCritic(self.policy, self.ctx.device, cfg.ppo.store_features, sampler)
         self.envs = self._make_envs()
         self.trainer = PPOTrainer(cfg.ppo, self.actor_critic, self.envs, self.ctx, cfg.train.adam_eps,
-                                  torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, 2, rank)))
-        self.logger = ScalarLogger(self.out_dir, enabled=self.ctx.is_main)
-        self.best = {"spl": -1.0, "update": -1}
-        self._eval_envs: list | None = None
+                                  torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, seeding.TorchStream.PPO_MINIBATCHES, rank)))
 
-    def _make_envs(self):
-        from waypoint_vln.env.vector import SyncVectorEnv, VectorEnv
-        from waypoint_vln.train.builders import env_factories
-
+    def _make_envs(self) -> EnvBatch:
         fns = env_factories(self.cfg, self.cfg.train.split, self.ctx.rank, self.cfg.train.num_envs)
         if self.cfg.train.vector_workers > 0:
             return VectorEnv(fns, min(self.cfg.train.vector_workers, len(fns)))
         return SyncVectorEnv(fns)
 
-    # ---- checkpoints
-    def _gather_rngs(self) -> list[dict]:
-        """Every rank's RNG states (a collective: all ranks call it)."""
-        return gather_objects(capture_rng({"sampler": self.actor_critic.generator}), self.ctx)
+    # ---- the skeleton's hooks
+    @property
+    def step_count(self) -> int:
+        return self.trainer.update_count
 
-    def save(self, name: str = "latest.pt", rngs: list[dict] | None = None) -> None:
-        """Write a checkpoint from rank 0 (all ranks must call it unless `rngs` is given)."""
-        from waypoint_vln.config import to_dict
-        from waypoint_vln.train.builders import embedding_rows
+    @property
+    def counters(self) -> dict[str, int]:
+        return {"update": self.trainer.update_count, "env_steps": self.trainer.env_steps,
+                "world_size": self.ctx.world_size}
 
-        rngs = self._gather_rngs() if rngs is None else rngs
-        if not self.ctx.is_main:
-            return
-        trainer = self.trainer.state_dict()
-        save_checkpoint(
-            self.out_dir / name, config=to_dict(self.cfg), trainer="ppo", model=self.policy.state_dict(),
-            vocab_size=embedding_rows(self.policy), optimizer=trainer.pop("optimizer"),
-            counters={"update": trainer["update"], "env_steps": trainer["env_steps"], "world_size": self.ctx.world_size},
-            data={"generator": trainer["generator"]}, rng=rngs,
-            metrics={"best_spl": self.best["spl"], "best_update": self.best["update"]},
-        )
+    def total_work(self) -> int:
+        return self.cfg.ppo.num_updates
 
-    def load(self, path) -> None:
-        from waypoint_vln.config import ConfigError, to_dict
+    def done_work(self) -> int:
+        return self.trainer.update_count
 
-        ckpt = load_checkpoint(path, map_location=self.ctx.device)
-        check_resume_config(ckpt["config"], to_dict(self.cfg), path)
-        if ckpt.get("trainer") != "ppo":
-            raise ConfigError(f"{path}: written by the {ckpt.get('trainer')!r} trainer; use it as "
-                              f"train.init_checkpoint to start PPO from it")
-        if ckpt["counters"]["world_size"] != self.ctx.world_size:
-            raise ConfigError(f"{path}: written by {ckpt['counters']['world_size']} rank(s), resumed with "
+    def named_generators(self) -> dict[str, torch.Generator]:
+        return {"sampler": self.actor_critic.generator}
+
+    def resume_state(self) -> dict:
+        state = self.trainer.state_dict()
+        return {"optimizer": state["optimizer"], "generator": state["generator"]}
+
+    def restore(self, ckpt: Checkpoint, path: Path) -> None:
+        if ckpt.counters["world_size"] != self.ctx.world_size:
+            raise ConfigError(f"{path}: written by {ckpt.counters['world_size']} rank(s), resumed with "
                               f"{self.ctx.world_size}; launch the same number of processes")
-        self.policy.load_state_dict(ckpt["model"])
         self.trainer.load_state_dict(
-            {"optimizer": ckpt["optimizer"], "update": ckpt["counters"]["update"],
-             "env_steps": ckpt["counters"]["env_steps"], "generator": ckpt["data"]["generator"], "storage": None},
+            {"optimizer": ckpt.resume["optimizer"], "update": ckpt.counters["update"],
+             "env_steps": ckpt.counters["env_steps"], "generator": ckpt.resume["generator"], "storage": None},
             env_state_restored=False)
-        restore_rng(ckpt["rng"][self.ctx.rank], {"sampler": self.actor_critic.generator})
-        self.best = {"spl": ckpt["metrics"]["best_spl"], "update": ckpt["metrics"]["best_update"]}
 
-    # ---- evaluation
-    def evaluate(self) -> dict[str, float]:
-        from waypoint_vln.train.il import evaluate_on_eval_split
+    def close(self) -> None:
+        self.envs.close()
 
-        metrics, self._eval_envs = evaluate_on_eval_split(self.cfg, self.policy, self.ctx.device, self._eval_envs)
-        return metrics
-
-    def _evaluate_and_keep_best(self) -> None:
-        """Rank 0 evaluates and keeps `best.pt`; the others wait at a barrier."""
-        rngs = self._gather_rngs()
-        if self.ctx.is_main:
-            metrics = self.evaluate()
-            update = self.trainer.update_count
-            self.logger.log({f"eval/{k}": v for k, v in metrics.items()}, update)
-            if metrics["spl"] > self.best["spl"]:
-                self.best = {"spl": metrics["spl"], "update": update}
-                self.save("best.pt", rngs)
-        barrier(self.ctx)
-
-    def run(self, resume: bool = False):
-        """Train `ppo.num_updates` updates (or until SIGTERM, after saving); returns the best checkpoint."""
-        from waypoint_vln.config import to_yaml
-        from waypoint_vln.fileio import atomic_write_text
-
-        latest = resume_point(self.out_dir, resume)
-        if latest is not None:
-            self.load(latest)
-        if self.ctx.is_main:
-            atomic_write_text(self.out_dir / "config.yaml", to_yaml(self.cfg))
-        cfg = self.cfg.train
-        stopped = False
-        try:
-            with self.stop, ProgressBar(self.cfg.ppo.num_updates, "DD-PPO", self.progress,
-                                        self.trainer.update_count) as bar:
-                while self.trainer.update_count < self.cfg.ppo.num_updates:
-                    started = time.perf_counter()
-                    stats = self.trainer.train_step()
-                    stats["perf/env_steps_per_s"] = stats["rollout/env_steps"] / max(time.perf_counter() - started, 1e-9)
-                    update = self.trainer.update_count
-                    if cfg.log_interval > 0 and update % cfg.log_interval == 0:
-                        self.logger.log(stats, update)
-                    bar.advance(1, loss=stats["loss/total"], sr=stats.get("episode/success", float("nan")))
-                    if cfg.eval_interval > 0 and update % cfg.eval_interval == 0:
-                        self._evaluate_and_keep_best()
-                    if cfg.checkpoint_interval > 0 and update % cfg.checkpoint_interval == 0:
-                        self.save()
-                    if self._stop_agreed():
-                        stopped = True
-                        break
-            just_evaluated = cfg.eval_interval > 0 and self.trainer.update_count % cfg.eval_interval == 0
-            if not stopped and not just_evaluated:
-                self._evaluate_and_keep_best()
-            self.save()
-        finally:
-            self.envs.close()
-            self.logger.close()
-        return self.out_dir / ("latest.pt" if stopped else "best.pt")
-
-    def _stop_agreed(self) -> bool:
-        """True on every rank once any rank was asked to stop (one all-reduce per update)."""
-        flag = sum_over_ranks([1.0 if self.stop.requested else 0.0], self.ctx)[0]
-        return flag > 0
+    def train_loop(self, bar: ProgressBar) -> bool:
+        """`ppo.num_updates` collect + update steps; True when stopped (agreed by all ranks)."""
+        while self.trainer.update_count < self.cfg.ppo.num_updates:
+            started = time.perf_counter()
+            stats = self.trainer.train_step()
+            stats["perf/env_steps_per_s"] = stats["rollout/env_steps"] / max(time.perf_counter() - started, 1e-9)
+            bar.advance(1, loss=stats["loss/total"], sr=stats.get("episode/success", float("nan")))
+            self.end_of_step(stats)
+            if self.stop_agreed():
+                return True
+        return False
 
 
-def train_ppo(cfg, progress: bool = True, resume: bool = False):
+def train_ppo(cfg: ExperimentConfig, progress: bool = True, resume: bool = False) -> Path:
     """DD-PPO-train `cfg` (one process, or each torchrun rank); returns the best checkpoint's path."""
     return PPORun(cfg, progress).run(resume)

@@ -16,6 +16,7 @@ import torch
 from waypoint_vln.env.actions import WaypointAction
 from waypoint_vln.env.vector import stack_observations
 from waypoint_vln.models.wpn import WaypointPolicy
+from waypoint_vln.task import spl
 from waypoint_vln.train.actor_critic import env_actions, observations_to_tensors
 
 
@@ -103,7 +104,7 @@ def drive(
                 success = float(info["success"])
                 result = EpisodeResult(
                     episode_id=str(info["episode_id"]), success=success,
-                    spl=success * (d0 / max(d0, tl) if max(d0, tl) > 0 else 1.0),
+                    spl=spl(success, d0, tl),
                     distance_to_goal=float(info["distance_to_goal"]), path_length=tl, steps=steps[i],
                     truncated=not terminated, payload=payloads[i],
                 )

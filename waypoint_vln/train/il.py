@@ -30,35 +30,21 @@ import numpy as np
 import torch
 
 from waypoint_vln import seeding
-from waypoint_vln.config import ConfigError, to_dict, to_yaml
-from waypoint_vln.data.episodes import load_split
-from waypoint_vln.env.actions import FRAME_SPACING_RAD, WaypointAction, wrap_angle
+from waypoint_vln.env.actions import WaypointAction
 from waypoint_vln.env.base import ANGLE_FEATURES
-from waypoint_vln.fileio import DataFileError, atomic_write_bytes, atomic_write_text
+from waypoint_vln.fileio import DataFileError, atomic_write_bytes
+from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES, wrap_angle
+from waypoint_vln.models.checkpoint import Checkpoint
 from waypoint_vln.models.distributions import WaypointActionBatch, WaypointDistribution
 from waypoint_vln.models.wpn import ModelConfig
 from waypoint_vln.progress import ProgressBar
 from waypoint_vln.sim.agent import forward_vector
-from waypoint_vln.train.builders import (
-    build_policy,
-    embedding_rows,
-    expert_for,
-    make_env,
-    resolve_out_dir,
-)
-from waypoint_vln.train.checkpoint import (
-    capture_rng,
-    check_resume_config,
-    load_checkpoint,
-    restore_rng,
-    resume_point,
-    save_checkpoint,
-)
+from waypoint_vln.train.builders import expert_for, make_envs
 from waypoint_vln.train.config import ExperimentConfig
-from waypoint_vln.train.distributed import resolve_device
-from waypoint_vln.train.driver import EpisodeResult, drive, evaluate_policy
-from waypoint_vln.train.scalars import ScalarLogger
+from waypoint_vln.train.distributed import DistributedContext, resolve_device
+from waypoint_vln.train.driver import EpisodeResult, drive
 from waypoint_vln.train.signals import StopRequest
+from waypoint_vln.train.trainer import Trainer
 
 SHARD_FORMAT = "waypoint-vln-il-episode-1"
 
@@ -79,7 +65,7 @@ def to_model_space(action: WaypointAction, model: ModelConfig,
         headings = [(frame, min(max(offset, -limit), limit))]
     else:
         bins = model.offset_values if model.offset == "discrete" else [0.0]
-        options = [((f + 12) % 12, b) for f in (frame - 1, frame, frame + 1) for b in bins]
+        options = [(f % NUM_FRAMES, b) for f in (frame - 1, frame, frame + 1) for b in bins]
         options.sort(key=lambda fb: abs(wrap_angle((fb[0] - frame) * FRAME_SPACING_RAD + fb[1] - offset)))
         headings = [fb for fb in options
                     if abs(wrap_angle((fb[0] - frame) * FRAME_SPACING_RAD + fb[1] - offset)) <= math.radians(45)]
@@ -226,7 +212,7 @@ def episode_ids_for_round(cfg: ExperimentConfig, all_ids: list, round_index: int
     k = cfg.il.episodes_per_iteration
     if k <= 0 or k >= len(all_ids):
         return list(all_ids)
-    rng = seeding.rng(cfg.seed, 7, round_index)
+    rng = seeding.rng(cfg.seed, seeding.RunStream.IL_ROUND_EPISODES, round_index)
     return [all_ids[i] for i in sorted(rng.choice(len(all_ids), size=k, replace=False))]
 
 
@@ -242,8 +228,8 @@ def collect_round(cfg: ExperimentConfig, envs: list, policy, round_index: int, d
     """Roll out the expert/policy mixture of round `round_index` and write one shard per episode."""
     beta = round_beta(cfg, round_index)
     expert = expert_for(cfg.model)
-    coins = seeding.rng(cfg.seed, 5, round_index)
-    generator = torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, 5, round_index))
+    coins = seeding.rng(cfg.seed, seeding.RunStream.DAGGER_COINS, round_index)
+    generator = torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, seeding.TorchStream.DAGGER_ACTIONS, round_index))
     ids = episode_ids_for_round(cfg, [e.episode_id for e in envs[0].episodes], round_index)
     out_dir = data_dir / f"iter{round_index:03d}"
     paths: list[Path] = []
@@ -272,62 +258,32 @@ def collect_round(cfg: ExperimentConfig, envs: list, policy, round_index: int, d
     return sorted(paths)
 
 
-def make_envs(cfg: ExperimentConfig, split_name: str, count: int, sliding: bool | None = None) -> list:
-    """`count` in-process envs over one split (IL collection needs the privileged `env.sim`)."""
-    import dataclasses
-
-    split = load_split(cfg.data_dir, split_name, check=False)
-    if sliding is not None:
-        cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, allow_sliding=sliding))
-    return [make_env(cfg, split_name, 0, i, count, split=split) for i in range(count)]
-
-
-def evaluate_on_eval_split(cfg: ExperimentConfig, policy, device, envs: list | None = None) -> tuple[dict[str, float], list]:
-    """The trainers' periodic evaluation: mode of every distribution on `train.eval_split` (its
-    first `train.eval_episodes`, all when 0), sliding on. Returns (metrics, envs); pass the envs
-    back next time so the scenes are loaded once."""
-    if envs is None:
-        envs = make_envs(cfg, cfg.train.eval_split, cfg.train.num_envs, sliding=True)
-    ids = [e.episode_id for e in envs[0].episodes]
-    if cfg.train.eval_episodes > 0:
-        ids = ids[: cfg.train.eval_episodes]
-    return evaluate_policy(policy, envs, ids, device), envs
-
-
 # ---------------------------------------------------------------- the trainer
 
 
-class ILTrainer:
-    """Teacher forcing / DAgger over the train split with checkpoints, resume and evaluation.
+class ILTrainer(Trainer):
+    """Teacher forcing / DAgger over the train split (the skeleton is `trainer.Trainer`).
 
-    Position in the run (saved in checkpoints): `round` (collection round), `collected` (its shards
-    exist), `epoch` within the round, `batch` within the epoch. Epoch e of round k shuffles the
-    shards with a generator seeded from (seed, 6, k, e), so a resumed run replays the same batches.
+    Position in the run (`Checkpoint.resume["position"]`): `round` (collection round), `collected`
+    (its shards exist), `epoch` within the round, `batch` within the epoch. Epoch e of round k
+    shuffles the shards with a generator seeded from (seed, 6, k, e), so a resumed run replays the
+    same batches. `on_batch(trainer)` is called after every gradient step (tests, time budgets).
     """
+
+    kind = "il"
 
     def __init__(self, cfg: ExperimentConfig, progress: bool = True, stop: StopRequest | None = None,
                  on_batch: Callable[[ILTrainer], None] | None = None):
-        self.cfg, self.progress_enabled, self.on_batch = cfg, progress, on_batch
-        self.stop = stop or StopRequest()
-        self.out_dir = resolve_out_dir(cfg)
+        super().__init__(cfg, DistributedContext(device=resolve_device(cfg.train.device)), progress, stop)
+        self.on_batch = on_batch
+        self.description = f"IL {cfg.il.mode}"
         self.data_dir = Path(cfg.il.data_dir) if cfg.il.data_dir else self.out_dir / "il_data"
-        self.device = resolve_device(cfg.train.device)
-        if cfg.train.torch_threads > 0:
-            torch.set_num_threads(cfg.train.torch_threads)
-        torch.manual_seed(seeding.torch_seed(cfg.seed, 0))
-        self.train_split = load_split(cfg.data_dir, cfg.train.split, check=False)
-        self.policy = build_policy(cfg.model, self.train_split).to(self.device)
         self.parameters = [p for p in self.policy.parameters() if p.requires_grad]
         self.optimizer = torch.optim.Adam(self.parameters, lr=cfg.il.lr, eps=cfg.train.adam_eps)
         self.position = {"round": 0, "collected": False, "epoch": 0, "batch": 0}
         self.counters = {"epochs": 0, "gradient_steps": 0, "samples": 0}
         self.shards: dict[int, list[str]] = {}
-        self.best = {"spl": -1.0, "success": 0.0, "epoch": -1}
-        self.logger = ScalarLogger(self.out_dir)
         self._train_envs: list | None = None
-        self._eval_envs: list | None = None
-        if cfg.train.init_checkpoint:
-            self.policy.load_state_dict(load_checkpoint(cfg.train.init_checkpoint)["model"])
 
     # ---- sizes and schedule
     @property
@@ -341,11 +297,13 @@ class ILTrainer:
         per = n if self.cfg.il.episodes_per_iteration <= 0 else min(n, self.cfg.il.episodes_per_iteration)
         return [per * (k + 1) for k in range(self.rounds)]
 
-    def total_batches(self) -> int:
+    def total_work(self) -> int:
+        """Gradient steps of the whole run."""
         b, e = self.cfg.il.batch_episodes, self.cfg.il.epochs_per_iteration
         return sum(e * math.ceil(n / b) for n in self._round_sizes())
 
-    def done_batches(self) -> int:
+    def done_work(self) -> int:
+        """Gradient steps before the current position."""
         b, e = self.cfg.il.batch_episodes, self.cfg.il.epochs_per_iteration
         sizes = self._round_sizes()
         done = sum(e * math.ceil(n / b) for n in sizes[: self.position["round"]])
@@ -353,50 +311,30 @@ class ILTrainer:
             done += self.position["epoch"] * math.ceil(sizes[self.position["round"]] / b) + self.position["batch"]
         return done
 
+    @property
+    def step_count(self) -> int:
+        return self.counters["epochs"]
+
     # ---- checkpoints
-    def state(self) -> dict:
-        return {
-            "config": to_dict(self.cfg),
-            "trainer": "il",
-            "model": self.policy.state_dict(),
-            "vocab_size": embedding_rows(self.policy),
-            "optimizer": self.optimizer.state_dict(),
-            "counters": dict(self.counters),
-            "data": {"position": dict(self.position), "shards": {str(k): v for k, v in self.shards.items()}},
-            "rng": [capture_rng()],
-            "metrics": {f"best_{k}": v for k, v in self.best.items()},
-        }
+    def resume_state(self) -> dict:
+        return {"optimizer": self.optimizer.state_dict(), "position": dict(self.position),
+                "shards": {str(k): v for k, v in self.shards.items()}}
 
-    def save(self, name: str = "latest.pt") -> Path:
-        return save_checkpoint(self.out_dir / name, **self.state())
-
-    def load(self, path: Path) -> None:
-        ckpt = load_checkpoint(path)
-        check_resume_config(ckpt["config"], to_dict(self.cfg), path)
-        if ckpt.get("trainer") != "il":
-            raise ConfigError(f"{path}: written by the {ckpt.get('trainer')!r} trainer, cannot resume it with IL")
-        self.policy.load_state_dict(ckpt["model"])
-        self.optimizer.load_state_dict(ckpt["optimizer"])
-        self.counters = dict(ckpt["counters"])
-        self.position = dict(ckpt["data"]["position"])
-        self.shards = {int(k): list(v) for k, v in ckpt["data"]["shards"].items()}
+    def restore(self, ckpt: Checkpoint, path: Path) -> None:
+        self.optimizer.load_state_dict(ckpt.resume["optimizer"])
+        self.counters = dict(ckpt.counters)
+        self.position = dict(ckpt.resume["position"])
+        self.shards = {int(k): list(v) for k, v in ckpt.resume["shards"].items()}
         missing = [p for v in self.shards.values() for p in v if not (self.data_dir / p).is_file()]
         if missing:
             raise DataFileError(f"{path}: {len(missing)} IL shard(s) it refers to are missing under {self.data_dir} "
                                 f"(e.g. {missing[0]}); restore them or start a new out_dir")
-        self.best = {k: ckpt["metrics"][f"best_{k}"] for k in self.best}
-        restore_rng(ckpt["rng"][0])
 
     # ---- envs
     def train_envs(self) -> list:
         if self._train_envs is None:
             self._train_envs = make_envs(self.cfg, self.cfg.train.split, self.cfg.train.num_envs)
         return self._train_envs
-
-    def evaluate(self) -> dict[str, float]:
-        """Mode of every distribution on `train.eval_split` (first `eval_episodes`), sliding on."""
-        metrics, self._eval_envs = evaluate_on_eval_split(self.cfg, self.policy, self.device, self._eval_envs)
-        return metrics
 
     # ---- one gradient step
     def gradient_step(self, paths: list[Path]) -> dict[str, float]:
@@ -416,73 +354,38 @@ class ILTrainer:
 
     def _epoch_batches(self, round_index: int, epoch: int) -> list[list[Path]]:
         paths = [self.data_dir / p for k in range(round_index + 1) for p in self.shards[k]]
-        gen = torch.Generator().manual_seed(seeding.torch_seed(self.cfg.seed, 6, round_index, epoch))
+        gen = torch.Generator().manual_seed(seeding.torch_seed(self.cfg.seed, seeding.TorchStream.IL_BATCH_ORDER, round_index, epoch))
         order = torch.randperm(len(paths), generator=gen).tolist()
         b = self.cfg.il.batch_episodes
         return [[paths[i] for i in order[j : j + b]] for j in range(0, len(order), b)]
 
-    def _end_of_epoch(self, stats: dict[str, float]) -> None:
-        cfg = self.cfg.train
-        self.counters["epochs"] += 1
-        epoch = self.counters["epochs"]
-        if cfg.log_interval > 0 and epoch % cfg.log_interval == 0:
-            self.logger.log(stats, epoch)
-        if cfg.eval_interval > 0 and epoch % cfg.eval_interval == 0:
-            self._evaluate_and_keep_best()
-        if cfg.checkpoint_interval > 0 and epoch % cfg.checkpoint_interval == 0:
-            self.save()
-
-    def _evaluate_and_keep_best(self) -> dict[str, float]:
-        metrics = self.evaluate()
-        epoch = self.counters["epochs"]
-        self.logger.log({f"eval/{k}": v for k, v in metrics.items()}, epoch)
-        if metrics["spl"] > self.best["spl"]:
-            self.best = {"spl": metrics["spl"], "success": metrics["success"], "epoch": epoch}
-            self.save("best.pt")
-        return metrics
-
-    def run(self, resume: bool = False) -> Path:
-        """Train to the end (or until a stop request, after saving); returns the best checkpoint."""
-        latest = resume_point(self.out_dir, resume)
-        if latest is not None:
-            self.load(latest)
-        atomic_write_text(self.out_dir / "config.yaml", to_yaml(self.cfg))
-        with self.stop, ProgressBar(self.total_batches(), f"IL {self.cfg.il.mode}", self.progress_enabled,
-                                    self.done_batches()) as bar:
-            stopped = self._loop(bar)
-        if stopped:
-            self.save()
-            self.logger.close()
-            return self.out_dir / "latest.pt"
-        interval = self.cfg.train.eval_interval
-        if not (interval > 0 and self.counters["epochs"] % interval == 0):
-            self._evaluate_and_keep_best()
+    def _collect(self, k: int, bar: ProgressBar) -> bool:
+        """Collect round k's shards; True when stopped by a request (the round is then redone)."""
+        bar.note(f"collecting round {k} (beta {round_beta(self.cfg, k):.2f})")
+        started = time.perf_counter()
+        results: list[EpisodeResult] = []
+        paths = collect_round(self.cfg, self.train_envs(), self.policy, k, self.data_dir, self.device,
+                              results.append, lambda: self.stop.requested)
+        if self.stop.requested:
+            return True
+        self.shards[k] = [str(p.relative_to(self.data_dir)) for p in paths]
+        self.position.update(collected=True, epoch=0, batch=0)
+        n = max(len(results), 1)
+        self.logger.log({"il/collect_success": sum(r.success for r in results) / n,
+                         "il/collect_spl": sum(r.spl for r in results) / n,
+                         "il/collect_steps": float(sum(r.steps for r in results)),
+                         "il/collect_seconds": time.perf_counter() - started,
+                         "il/beta": round_beta(self.cfg, k)}, self.counters["epochs"])
         self.save()
-        self.logger.close()
-        return self.out_dir / "best.pt"
+        return False
 
-    def _loop(self, bar: ProgressBar) -> bool:
-        """The rounds; returns True when stopped early by a request (state saved by the caller)."""
+    def train_loop(self, bar: ProgressBar) -> bool:
+        """The rounds: collect, then `il.epochs_per_iteration` epochs over all shards so far."""
         pos = self.position
         while pos["round"] < self.rounds:
             k = pos["round"]
-            if not pos["collected"]:
-                bar.note(f"collecting round {k} (beta {round_beta(self.cfg, k):.2f})")
-                started = time.perf_counter()
-                results: list[EpisodeResult] = []
-                paths = collect_round(self.cfg, self.train_envs(), self.policy, k, self.data_dir, self.device,
-                                      results.append, lambda: self.stop.requested)
-                if self.stop.requested:
-                    return True
-                self.shards[k] = [str(p.relative_to(self.data_dir)) for p in paths]
-                pos.update(collected=True, epoch=0, batch=0)
-                n = max(len(results), 1)
-                self.logger.log({"il/collect_success": sum(r.success for r in results) / n,
-                                 "il/collect_spl": sum(r.spl for r in results) / n,
-                                 "il/collect_steps": float(sum(r.steps for r in results)),
-                                 "il/collect_seconds": time.perf_counter() - started,
-                                 "il/beta": round_beta(self.cfg, k)}, self.counters["epochs"])
-                self.save()
+            if not pos["collected"] and self._collect(k, bar):
+                return True
             while pos["epoch"] < self.cfg.il.epochs_per_iteration:
                 batches = self._epoch_batches(k, pos["epoch"])
                 sums: dict[str, float] = {}
@@ -502,7 +405,8 @@ class ILTrainer:
                 stats["perf/samples_per_s"] = (self.counters["samples"] - samples0) / max(seconds, 1e-9)
                 stats["il/round"] = float(k)
                 pos.update(epoch=pos["epoch"] + 1, batch=0)
-                self._end_of_epoch(stats)
+                self.counters["epochs"] += 1
+                self.end_of_step(stats)
             pos.update(round=k + 1, collected=False, epoch=0, batch=0)
         return False
 

@@ -1,15 +1,12 @@
-"""Training checkpoints: weights, optimiser, every RNG, counters, data position and the config.
+"""Resuming a run: the RNG states a checkpoint's `resume` part holds, and the start/resume checks.
 
-A checkpoint is one `torch.save` file written atomically (`fileio.atomic_write_bytes`), loadable with
-`torch.load(weights_only=True)` (only tensors, numbers, strings, lists and dicts inside). Keys:
-`format` (CHECKPOINT_FORMAT), `config` (the experiment config as a plain dict), `model`, `optimizer`,
-`counters` (e.g. update, env_steps, epoch), `data` (data position: trainer-specific dict),
-`rng` (per rank: python, numpy global, torch CPU, torch CUDA, named generators), `metrics`.
+The checkpoint file itself is `models.checkpoint.Checkpoint`; a trainer fills its `resume` field
+with `optimizer`, `rng` (one `capture_rng()` per rank: python, numpy global, torch CPU, torch CUDA
+and named generators) and `position` (where in its data the trainer is).
 """
 
 from __future__ import annotations
 
-import io
 import random
 from pathlib import Path
 from typing import Any
@@ -18,9 +15,7 @@ import numpy as np
 import torch
 
 from waypoint_vln.config import ConfigError, diff
-from waypoint_vln.fileio import DataFileError, atomic_write_bytes
-
-CHECKPOINT_FORMAT = "waypoint-vln-checkpoint-1"
+from waypoint_vln.fileio import DataFileError
 
 RESUME_TOLERATED = ("out_dir", "train.device", "train.torch_threads", "train.vector_workers")
 """Config keys that may change between a run and its resumption (they do not change the results)."""
@@ -70,30 +65,6 @@ def _to_lists(x: Any) -> Any:
 
 def _to_tuples(x: Any) -> Any:
     return tuple(_to_tuples(v) for v in x) if isinstance(x, list) else x
-
-
-def save_checkpoint(path: str | Path, **contents: Any) -> Path:
-    """Write a checkpoint atomically; `contents` are the keys listed in the module docstring."""
-    buffer = io.BytesIO()
-    torch.save({"format": CHECKPOINT_FORMAT, **contents}, buffer)
-    return atomic_write_bytes(path, buffer.getvalue())
-
-
-def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
-    """Read a checkpoint; errors name the file and what is wrong with it."""
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: checkpoint not found")
-    try:
-        ckpt = torch.load(path, map_location=map_location, weights_only=True)
-    except Exception as e:  # torch raises many types for corrupt files
-        raise DataFileError(f"{path}: not a readable torch checkpoint ({e})") from e
-    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
-        raise DataFileError(f"{path}: not a waypoint-vln checkpoint (expected format {CHECKPOINT_FORMAT!r})")
-    for key in ("config", "model"):
-        if key not in ckpt:
-            raise DataFileError(f"{path}: checkpoint lacks {key!r}")
-    return ckpt
 
 
 def check_resume_config(saved: dict, current: dict, path: str | Path) -> None:
