@@ -10,6 +10,7 @@ import pytest
 
 from waypoint_vln.data.benchmark import PROFILES, SPLITS, WITHHELD_SPLIT, generate_benchmark
 from waypoint_vln.data.episodes import load_split, validate
+from waypoint_vln.data.placement import placement_problems
 from waypoint_vln.data.vocab import UNK_INDEX, r2r_vocab
 from waypoint_vln.fileio import read_json
 from waypoint_vln.sim.agent import AgentState, move_forward
@@ -59,12 +60,12 @@ def test_splits_are_disjoint_by_scene(splits):
 
 
 def test_files_validate_with_scenes_and_navigability(tiny_benchmark, splits, sims):
-    def navigable(scene_id, p):
-        return bool(sims[scene_id].grid.is_navigable(p))
+    def placement(episode):
+        return placement_problems(episode, sims[episode.scene_id].grid)
 
     for name, split in splits.items():
         problems = validate(split.episodes, split.vocab, file=name, split=name, ground_truth=split.ground_truth,
-                            scenes_dir=tiny_benchmark / "scenes", is_navigable=navigable)
+                            scenes_dir=tiny_benchmark / "scenes", placement=placement)
         assert problems == []
 
 

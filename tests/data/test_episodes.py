@@ -18,8 +18,10 @@ from waypoint_vln.data.episodes import (
     write_episodes,
     write_split,
 )
+from waypoint_vln.data.placement import placement_problems
 from waypoint_vln.data.vocab import r2r_vocab
 from waypoint_vln.fileio import read_json, write_json
+from waypoint_vln.sim.navmesh import WalkableGrid
 
 
 def test_synthetic_split_round_trip_is_lossless(tmp_path, make_episode):
@@ -128,10 +130,14 @@ def test_unknown_scene_files_and_off_walkable_positions(tmp_path, make_episode):
     scene.parent.mkdir(parents=True)
     scene.write_bytes(b"glb")
 
-    def navigable(scene_id, p):
-        return p[2] < 0  # only the start (z = -2.5) is on the walkable area
+    # a flat floor over x in [0, 5], z in [-3, 4]; only z < 0 (the start, z = -2.5) is walkable
+    cell, origin = 0.25, (0.0, -3.0)
+    rows, cols = 29, 21
+    z = origin[1] + cell * np.arange(rows)[:, None] + np.zeros((1, cols))
+    grid = WalkableGrid(cell, origin, z < 0, np.zeros((rows, cols)))
 
-    problems = validate([ep], r2r_vocab(), file="f", split="train", scenes_dir=tmp_path, is_navigable=navigable)
+    problems = validate([ep], r2r_vocab(), file="f", split="train", scenes_dir=tmp_path,
+                        placement=lambda e: placement_problems(e, grid))
     assert _fields(problems) == [(1, "goals[0].position")]
 
 

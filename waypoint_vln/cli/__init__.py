@@ -1,6 +1,7 @@
 """`waypoint-vln` command line. Each command group lives in its own module and registers itself.
 
 Heavy imports (torch, trimesh, embree) happen inside the commands, so `--help` stays fast.
+Bad input ends any command with one line `error: ...` and exit status 2 (`cli.errors`).
 """
 
 from __future__ import annotations
@@ -8,8 +9,10 @@ from __future__ import annotations
 import typer
 
 from waypoint_vln.cli import bench, data, evaluate, robot, scene, train
+from waypoint_vln.cli.errors import OneLineErrors
 
 app = typer.Typer(
+    cls=OneLineErrors,
     help="Waypoint agents for vision-and-language navigation in continuous environments.",
     no_args_is_help=True,
     add_completion=False,

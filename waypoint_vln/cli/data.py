@@ -91,20 +91,6 @@ def _load_stats(name: str, path: Path) -> dict:
     return split_statistics(episodes, vocab, ground_truth)
 
 
-def _scene_navigability(scenes_dir: Path):
-    """`is_navigable(scene_id, p)` that loads (or builds and caches) each scene's walkable grid once."""
-    from waypoint_vln.sim.simulator import Simulator
-
-    grids: dict = {}
-
-    def is_navigable(scene_id: str, point) -> bool:
-        if scene_id not in grids:
-            grids[scene_id] = Simulator.from_scene_file(scenes_dir / scene_id).grid
-        return bool(grids[scene_id].is_navigable(point))
-
-    return is_navigable
-
-
 def register(app: typer.Typer) -> None:
     """Attach this module's commands to the main app."""
     data_app = typer.Typer(help="Episodes: generate the built-in benchmark, check and summarise VLN-CE split files.",
@@ -115,7 +101,7 @@ def register(app: typer.Typer) -> None:
         out: Annotated[Path, typer.Option(help="Output data directory (splits, scenes, benchmark.json).")],
         profile: Annotated[str, typer.Option(help="Benchmark size: tiny (seconds) or standard (VLN-CE sized, minutes).")] = "tiny",
         seed: Annotated[int, typer.Option(help="Seed of the whole benchmark (>= 0); the same seed gives the same files.")] = 0,
-        workers: Annotated[int, typer.Option(help="Worker processes (scenes are generated in parallel).")] = 2,
+        workers: Annotated[int, typer.Option(min=1, help="Worker processes (scenes are generated in parallel).")] = 2,
     ) -> None:
         """Generate the built-in benchmark on procedural houses into OUT."""
         from rich.progress import (
@@ -143,16 +129,17 @@ def register(app: typer.Typer) -> None:
     @data_app.command("check")
     def check(
         path: Annotated[Path, typer.Argument(help="A data directory (DIR/<split>/<split>.json.gz) or one split file.")],
-        walkable: Annotated[bool, typer.Option(help="Also check that starts and goals are on the walkable area (needs the scenes).")] = True,
-        limit: Annotated[int, typer.Option(help="Problems printed per split.")] = 20,
+        walkable: Annotated[bool, typer.Option(help="Also check that starts and goals are on the walkable surface and goals reachable (needs the scenes).")] = True,
+        limit: Annotated[int, typer.Option(min=0, help="Problems printed per split.")] = 20,
     ) -> None:
-        """Validate split files (format, goals, tokens, scenes, navigability); exit 1 on any problem."""
+        """Validate split files (format, values, goals, tokens, scenes, walkable surface, reachability); exit 1 on any problem."""
         from waypoint_vln.data.episodes import (
             EpisodeFormatError,
             read_episodes,
             read_ground_truth,
             validate,
         )
+        from waypoint_vln.data.placement import ScenePlacement
 
         failed = False
         for name, file in split_files(path):
@@ -165,7 +152,7 @@ def register(app: typer.Typer) -> None:
                 problems += validate(
                     episodes, vocab, file=file, split=name, ground_truth=ground_truth,
                     scenes_dir=scenes_dir if scenes_dir.is_dir() else None,
-                    is_navigable=_scene_navigability(scenes_dir) if walkable and scenes_dir.is_dir() else None,
+                    placement=ScenePlacement(scenes_dir) if walkable and scenes_dir.is_dir() else None,
                 )
             except (EpisodeFormatError, OSError, ValueError) as e:
                 problems.append(e)

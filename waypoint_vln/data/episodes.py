@@ -264,37 +264,58 @@ def write_ground_truth(path: str | Path, ground_truth: dict[str, GroundTruth]) -
 
 # ---------------------------------------------------------------- validation
 
-NavigabilityCheck = Callable[[str, np.ndarray], bool]
-"""`(scene_id, position float[3]) -> bool`: True when the position is on the walkable area."""
+PlacementCheck = Callable[[Episode], list[tuple[str, str]]]
+"""`episode -> [(field, problem)]` for a start or goal off its scene's walkable surface or a goal
+the start cannot reach (`data.placement.ScenePlacement`); raises `ValueError` / `OSError` when the
+episode's scene cannot be loaded."""
+SAME_POSITION_TOLERANCE = 0.01
+"""A goal closer than this to the start (metres) coincides with it."""
 
 
-def validate(
-    episodes: list[Episode],
-    vocab: Vocab,
-    *,
-    file: str | Path,
-    split: str,
-    ground_truth: dict[str, GroundTruth] | None = None,
-    scenes_dir: str | Path | None = None,
-    is_navigable: NavigabilityCheck | None = None,
-) -> list[EpisodeFormatError]:
-    """Every semantic problem of parsed episodes (empty list: valid).
+def scene_path_problem(scene_id: str) -> str | None:
+    """Why `scene_id` is not a path below `data_dir/scenes/` (None when it is one).
 
-    Checks: unique episode ids; unit quaternions; goals present (with a reference path and
-    `info.geodesic_distance`) outside the test split; 200 tokens within the vocabulary range;
-    scene files exist (when `scenes_dir` is given); starts and goals navigable (when
-    `is_navigable` is given); ground truth (when given) consistent with the episodes.
+    Relative, `/`-separated, without `..`, empty or absolute parts, so that the scene and the
+    caches written beside it stay inside the data directory.
+    """
+    parts = scene_id.replace("\\", "/").split("/")
+    if not scene_id.strip() or "\x00" in scene_id:
+        return "empty scene path"
+    if scene_id.startswith(("/", "\\", "~")) or ":" in parts[0]:
+        return f"{scene_id!r} is absolute; expected a path relative to data_dir/scenes/"
+    if any(part in ("", ".", "..") for part in parts):
+        return f"{scene_id!r} has an empty, '.' or '..' part; expected a path below data_dir/scenes/"
+    return None
+
+
+def scene_file(scenes_dir: str | Path, scene_id: str) -> Path:
+    """`scenes_dir / scene_id`; `ValueError` when `scene_id` would leave `scenes_dir`."""
+    problem = scene_path_problem(scene_id)
+    if problem is not None:
+        raise ValueError(f"scene_id: {problem}")
+    return Path(scenes_dir) / scene_id
+
+
+def content_problems(episodes: list[Episode], vocab: Vocab, *, file: str | Path, split: str) -> list[EpisodeFormatError]:
+    """Every problem of parsed episodes that the split file alone shows (empty list: none).
+
+    Checks: unique episode ids; scene ids below the scenes folder (`scene_path_problem`); unit
+    quaternions; goals present (with a reference path and `info.geodesic_distance`) outside the
+    test split; goal radii > 0; `info.geodesic_distance` > 0; reference paths of at least two
+    points (start and goal); goals apart from the start; 200 tokens within the vocabulary range.
     """
     problems: list[EpisodeFormatError] = []
     seen: set[int] = set()
-    scene_exists: dict[str, bool] = {}
     for ep in episodes:
         def bad(field_name: str, problem: str, ep: Episode = ep) -> None:
             problems.append(EpisodeFormatError(file, ep.episode_id, field_name, problem))
 
         if ep.episode_id in seen:
-            bad("episode_id", "duplicate episode id")
+            bad("episode_id", "duplicate episode id (each id must appear once in a split)")
         seen.add(ep.episode_id)
+        scene_problem = scene_path_problem(ep.scene_id)
+        if scene_problem is not None:
+            bad("scene_id", scene_problem)
         norm = math.sqrt(sum(q * q for q in ep.start_rotation))
         if abs(norm - 1.0) > QUATERNION_TOLERANCE:
             bad("start_rotation", f"quaternion [x, y, z, w] has norm {norm:.4f}, expected 1")
@@ -305,26 +326,71 @@ def validate(
                 bad("reference_path", f"missing: only the {TEST_SPLIT!r} split may omit it")
             if "geodesic_distance" not in ep.info:
                 bad("info.geodesic_distance", f"missing: only the {TEST_SPLIT!r} split may omit it")
+        for i, goal in enumerate(ep.goals):
+            if not goal.radius > 0:
+                bad(f"goals[{i}].radius", f"{goal.radius!r}: the goal radius must be > 0 metres")
+            gap = math.dist(goal.position, ep.start_position)
+            if gap < SAME_POSITION_TOLERANCE:
+                bad(f"goals[{i}].position", f"{goal.position} coincides with start_position ({gap:.3f} m apart)")
+        if "geodesic_distance" in ep.info and not ep.info["geodesic_distance"] > 0:
+            bad("info.geodesic_distance", f"{ep.info['geodesic_distance']!r}: must be > 0 metres")
+        if len(ep.reference_path) == 1:
+            bad("reference_path", "one point; a reference path runs from the start to the goal (>= 2 points)")
         tokens = ep.instruction.instruction_tokens
         if len(tokens) != MAX_INSTRUCTION_TOKENS:
             bad("instruction_tokens", f"{len(tokens)} tokens, VLN-CE pads to {MAX_INSTRUCTION_TOKENS}")
         out_of_range = sorted({t for t in tokens if not 0 <= t < len(vocab)})
         if out_of_range:
             bad("instruction_tokens", f"ids {out_of_range[:5]} outside the vocabulary range [0, {len(vocab)})")
-        if scenes_dir is not None:
-            if ep.scene_id not in scene_exists:
-                scene_exists[ep.scene_id] = (Path(scenes_dir) / ep.scene_id).is_file()
-            if not scene_exists[ep.scene_id]:
-                bad("scene_id", f"scene file {Path(scenes_dir) / ep.scene_id} not found")
-        if is_navigable is not None and scene_exists.get(ep.scene_id, True):
-            if not is_navigable(ep.scene_id, np.asarray(ep.start_position, dtype=np.float64)):
-                bad("start_position", f"{ep.start_position} is off the walkable area of {ep.scene_id}")
-            for i, goal in enumerate(ep.goals):
-                if not is_navigable(ep.scene_id, np.asarray(goal.position, dtype=np.float64)):
-                    bad(f"goals[{i}].position", f"{goal.position} is off the walkable area of {ep.scene_id}")
-    if ground_truth:
-        problems.extend(_validate_ground_truth(ground_truth, seen, file))
     return problems
+
+
+def validate(
+    episodes: list[Episode],
+    vocab: Vocab,
+    *,
+    file: str | Path,
+    split: str,
+    ground_truth: dict[str, GroundTruth] | None = None,
+    scenes_dir: str | Path | None = None,
+    placement: PlacementCheck | None = None,
+) -> list[EpisodeFormatError]:
+    """Every semantic problem of parsed episodes (empty list: valid).
+
+    `content_problems`, plus: scene files exist (when `scenes_dir` is given); starts and goals on
+    the walkable surface and goals reachable from the start (when `placement` is given; a scene
+    that cannot be loaded is reported once, on its first episode); ground truth (when given)
+    consistent with the episodes.
+    """
+    problems = content_problems(episodes, vocab, file=file, split=split)
+    missing: dict[str, str | None] = {}
+    unloadable: set[str] = set()
+    for ep in episodes:
+        if ep.scene_id not in missing:
+            missing[ep.scene_id] = _missing_scene(ep.scene_id, scenes_dir)
+        if missing[ep.scene_id] is not None:
+            problems.append(EpisodeFormatError(file, ep.episode_id, "scene_id", missing[ep.scene_id]))
+            continue
+        if placement is None or ep.scene_id in unloadable or scene_path_problem(ep.scene_id) is not None:
+            continue
+        try:
+            found = placement(ep)
+        except (ValueError, OSError) as e:
+            unloadable.add(ep.scene_id)
+            problems.append(EpisodeFormatError(file, ep.episode_id, "scene_id", f"scene cannot be loaded ({e})"))
+            continue
+        problems.extend(EpisodeFormatError(file, ep.episode_id, name, problem) for name, problem in found)
+    if ground_truth:
+        problems.extend(_validate_ground_truth(ground_truth, {ep.episode_id for ep in episodes}, file))
+    return problems
+
+
+def _missing_scene(scene_id: str, scenes_dir: str | Path | None) -> str | None:
+    """"scene file ... not found" when a safe `scene_id` has no file below `scenes_dir`."""
+    if scenes_dir is None or scene_path_problem(scene_id) is not None:
+        return None
+    path = scene_file(scenes_dir, scene_id)
+    return None if path.is_file() else f"scene file {path} not found"
 
 
 def _validate_ground_truth(ground_truth: dict[str, GroundTruth], episode_ids: set[int], file) -> list[EpisodeFormatError]:
@@ -352,8 +418,12 @@ def split_paths(data_dir: str | Path, split: str) -> tuple[Path, Path]:
 
 
 def load_split(data_dir: str | Path, split: str, check: bool = True) -> Split:
-    """Load `data_dir/{split}` (ground truth when present); with `check`, raise the first problem
-    `validate` finds (scene files are checked only when `data_dir/scenes` exists)."""
+    """Load `data_dir/{split}` (ground truth when present) and raise the first problem found.
+
+    The problems the split file alone shows (`content_problems`: duplicate ids, scene paths that
+    leave the data directory, impossible values, ...) are always refused; with `check`, so are
+    missing scene files (when `data_dir/scenes` exists) and inconsistent ground truth (`validate`).
+    """
     episodes_path, gt_path = split_paths(data_dir, split)
     if not episodes_path.is_file():
         raise FileNotFoundError(f"{episodes_path}: split file not found (expected data_dir/{split}/{split}.json.gz)")
@@ -365,10 +435,18 @@ def load_split(data_dir: str | Path, split: str, check: bool = True) -> Split:
             episodes, vocab, file=episodes_path, split=split, ground_truth=ground_truth,
             scenes_dir=scenes_dir if scenes_dir.is_dir() else None,
         )
-        if problems:
-            more = f" (and {len(problems) - 1} more; run `waypoint-vln data check {episodes_path}`)" if len(problems) > 1 else ""
-            raise EpisodeFormatError(problems[0].file, problems[0].episode_id, problems[0].field, problems[0].problem + more)
+    else:
+        problems = content_problems(episodes, vocab, file=episodes_path, split=split)
+    raise_first(problems, episodes_path)
     return Split(split, episodes, vocab, ground_truth, scenes_dir)
+
+
+def raise_first(problems: list[EpisodeFormatError], file: str | Path) -> None:
+    """Raise the first of `problems` (with how many more there are), if any."""
+    if problems:
+        first = problems[0]
+        more = f" (and {len(problems) - 1} more; run `waypoint-vln data check {file}`)" if len(problems) > 1 else ""
+        raise EpisodeFormatError(first.file, first.episode_id, first.field, first.problem + more)
 
 
 def write_split(data_dir: str | Path, split: str, episodes: list[Episode], vocab: Vocab,
