@@ -14,6 +14,8 @@ from waypoint_vln.env.lowlevel_env import LowLevelNavEnv
 from waypoint_vln.env.waypoint_env import WaypointNavEnv
 
 EPISODES = [worlds.episode(i, "open", [0.3 * i, 0.0, 1.0], [-2.0, 0.0, -3.0 + i], heading=0.5 * i) for i in range(4)]
+# The documented observation contract (docs/env.md): dtype and number of dimensions per key; each
+# env must declare exactly this in its observation_space and return observations within it.
 OBS_SPEC = {"rgb": (np.uint8, 4), "depth": (np.float32, 4), "instruction": (np.int64, 1),
             "angle_features": (np.float32, 2), "prev_action": (np.float32, 1), "prev_frame": (np.int64, 0)}
 
@@ -71,10 +73,13 @@ class TestEnvContract:
 
     def test_observation_spec(self, make):
         kind, env = make()
+        declared = {key: (space.dtype, len(space.shape)) for key, space in env.observation_space.items()}
+        assert declared == OBS_SPEC
         obs, _ = env.reset()
         for t in range(3):
-            assert set(obs) == set(OBS_SPEC)
-            for key, (dtype, ndim) in OBS_SPEC.items():
+            assert obs in env.observation_space
+            assert set(obs) == set(declared)
+            for key, (dtype, ndim) in declared.items():
                 assert obs[key].dtype == dtype and obs[key].ndim == ndim, key
             assert obs["rgb"].shape[0] == obs["depth"].shape[0] == obs["angle_features"].shape[0] == 12
             assert 0.0 <= obs["depth"].min() and obs["depth"].max() <= 1.0
