@@ -142,3 +142,26 @@ def test_bad_input_names_the_field():
         path_length(np.zeros((3, 2)))
     with pytest.raises(ValueError, match="method"):
         ndtw(xz([(0, 0)]), xz([(0, 0)]), method="approximate")
+
+
+def _lattice(n: int, a: int, b: int) -> np.ndarray:
+    """A path on integer cells (many equal costs, so DTW ties decide the warping path)."""
+    i = np.arange(n)
+    return np.stack([(a * i) % 3, np.zeros(n), (b * i * i) % 5 + i // 4], axis=1).astype(float)
+
+
+def _spiral(n: int, turns: float, scale: float) -> np.ndarray:
+    t = np.linspace(0.0, 1.0, n)
+    return np.stack([scale * t * np.cos(2 * np.pi * turns * t), np.zeros(n), scale * t * np.sin(2 * np.pi * turns * t)], axis=1)
+
+
+def test_fastdtw_agrees_with_the_former_hand_written_copy():
+    """The `fastdtw` package gives the distances of the FastDTW copy the project shipped before
+    it depended on the package (values recorded from that copy; 300 random and lattice cases
+    agreed to 0.0 when it was replaced)."""
+    cases = [(_lattice(n, a, b), _lattice(m, b, a)) for n, m, a, b in [(5, 7, 1, 2), (17, 9, 2, 1), (40, 33, 1, 3), (64, 21, 2, 2)]]
+    cases += [(_spiral(n, t, s), _spiral(m, t + 0.25, s * 1.1)) for n, m, t, s in [(3, 8, 1, 2.0), (25, 40, 1.5, 5.0), (90, 30, 2.0, 8.0), (57, 57, 0.5, 3.0)]]
+    recorded = [8.656854249492381, 23.04590467207512, 70.6002674670295, 237.2381412393438,
+                7.681290035571253, 35.050532681348926, 70.29925245237621, 62.99355317313692]
+    assert [fastdtw_distance(q, r) for q, r in cases] == pytest.approx(recorded, rel=1e-12)
+    assert fastdtw_distance(*cases[2]) > dtw_distance(*cases[2]) + 5.0  # an approximation, not the exact DTW

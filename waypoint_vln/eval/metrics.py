@@ -1,4 +1,4 @@
-"""VLN-CE episode metrics as pure functions over a recorded trajectory (numpy only).
+"""VLN-CE episode metrics as pure functions over a recorded trajectory (numpy; FastDTW from the `fastdtw` package).
 
 Units: metres. Positions are float[N, 3] world coordinates (y up). Geodesic distances to the goal
 are supplied by the caller (one per recorded position); nothing here touches a simulator.
@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from fastdtw import fastdtw
 
 from waypoint_vln.task import SUCCESS_DISTANCE, spl
 
@@ -63,73 +64,11 @@ def dtw_distance(query: Sequence | np.ndarray, reference: Sequence | np.ndarray)
     return float(previous[-1])
 
 
-def _windowed_dtw(x: np.ndarray, y: np.ndarray, window: list[tuple[int, int]] | None) -> tuple[float, list[tuple[int, int]]]:
-    """DTW restricted to `window` cells, with the tie order and path of the `fastdtw` package."""
-    if window is None:
-        window = [(i, j) for i in range(len(x)) for j in range(len(y))]
-    table: dict[tuple[int, int], tuple[float, int, int]] = {(0, 0): (0.0, 0, 0)}
-    infinite = (np.inf, -1, -1)
-    for i, j in window:
-        cost = float(np.linalg.norm(x[i] - y[j]))
-        a, b = i + 1, j + 1
-        table[a, b] = min(
-            (table.get((a - 1, b), infinite)[0] + cost, a - 1, b),
-            (table.get((a, b - 1), infinite)[0] + cost, a, b - 1),
-            (table.get((a - 1, b - 1), infinite)[0] + cost, a - 1, b - 1),
-            key=lambda entry: entry[0],
-        )
-    path = []
-    a, b = len(x), len(y)
-    while not (a == b == 0):
-        path.append((a - 1, b - 1))
-        a, b = table[a, b][1], table[a, b][2]
-    path.reverse()
-    return table[len(x), len(y)][0], path
-
-
-def _reduce_by_half(x: np.ndarray) -> np.ndarray:
-    even = len(x) - len(x) % 2
-    return (x[0:even:2] + x[1:even:2]) / 2.0
-
-
-def _expand_window(path: list[tuple[int, int]], len_x: int, len_y: int, radius: int) -> list[tuple[int, int]]:
-    grown = set(path)
-    for i, j in path:
-        for a in range(-radius, radius + 1):
-            for b in range(-radius, radius + 1):
-                grown.add((i + a, j + b))
-    cells = set()
-    for i, j in grown:
-        cells.update(((2 * i, 2 * j), (2 * i, 2 * j + 1), (2 * i + 1, 2 * j), (2 * i + 1, 2 * j + 1)))
-    window = []
-    start_j = 0
-    for i in range(len_x):
-        new_start_j = None
-        for j in range(start_j, len_y):
-            if (i, j) in cells:
-                window.append((i, j))
-                if new_start_j is None:
-                    new_start_j = j
-            elif new_start_j is not None:
-                break
-        start_j = new_start_j
-    return window
-
-
-def _fastdtw(x: np.ndarray, y: np.ndarray, radius: int) -> tuple[float, list[tuple[int, int]]]:
-    if len(x) < radius + 2 or len(y) < radius + 2:
-        return _windowed_dtw(x, y, None)
-    _, coarse_path = _fastdtw(_reduce_by_half(x), _reduce_by_half(y), radius)
-    return _windowed_dtw(x, y, _expand_window(coarse_path, len(x), len(y), radius))
-
-
 def fastdtw_distance(query: Sequence | np.ndarray, reference: Sequence | np.ndarray, radius: int = 1) -> float:
-    """Approximate DTW of Salvador & Chan's FastDTW as the `fastdtw` package computes it (metres).
-
-    Same coarsening (pairwise means), window expansion and tie order as `fastdtw.fastdtw` with
-    `dist=euclidean`, which VLN-CE uses; always >= the exact DTW.
-    """
-    return _fastdtw(_as_points(query, "query"), _as_points(reference, "reference"), radius)[0]
+    """Salvador & Chan's FastDTW approximation of the DTW distance (metres), computed by the
+    `fastdtw` package with Euclidean point costs as VLN-CE calls it; always >= the exact DTW."""
+    distance, _ = fastdtw(_as_points(query, "query"), _as_points(reference, "reference"), radius=radius, dist=2)
+    return float(distance)
 
 
 def ndtw(positions: Sequence | np.ndarray, reference: Sequence | np.ndarray, method: str = "exact",
