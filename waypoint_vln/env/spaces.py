@@ -22,7 +22,8 @@ from collections.abc import Mapping
 import numpy as np
 from gymnasium import spaces
 
-from waypoint_vln.env.actions import FRAME_SPACING_RAD, NUM_FRAMES, WaypointAction
+from waypoint_vln.env.actions import WaypointAction
+from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES
 
 MAX_OFFSET_RAD = FRAME_SPACING_RAD / 2.0
 """Largest |offset| of a waypoint: half the frame spacing (15 deg, in radians)."""
