@@ -19,9 +19,9 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pytest
 import trimesh
+from meshes import WALL_HEIGHT, slab, walled_room
 
 SHARED_DATA_ENV = "WAYPOINT_VLN_SHARED_DATA"
 REAL_DATA_MARKER = "real_data"
@@ -99,27 +99,16 @@ STAGE_ROOM_SIZE = (8.0, 6.0)  # metres along world x and z
 STAGE_PILLAR = ((1.0, 2.0), (-1.0, 0.5))  # world x range, z range (metres), floor to 2.5 m
 
 
-def _box(lo, hi) -> trimesh.Trimesh:
-    box = trimesh.creation.box(extents=np.subtract(hi, lo))
-    box.apply_translation(np.add(lo, hi) / 2)
-    return box
-
-
 @pytest.fixture(scope="session")
 def stage_scene_file(tmp_path_factory) -> Path:
     """`stage_room.glb` with a habitat `stage_room.stage_config.json` beside it, like the external
     test scenes: z up, +y front, no sidecar. In the world frame (y up) it is an open room of
     STAGE_ROOM_SIZE centred at the origin, floor at y = 0, 2.5 m walls, with a pillar at
     STAGE_PILLAR."""
-    (sx, sz), h, t = STAGE_ROOM_SIZE, 2.5, 0.1
-    x, z = sx / 2, sz / 2
+    x, z = STAGE_ROOM_SIZE[0] / 2, STAGE_ROOM_SIZE[1] / 2
     (px0, px1), (pz0, pz1) = STAGE_PILLAR
-    world = trimesh.util.concatenate([
-        _box([-x, -0.05, -z], [x, 0.0, z]),
-        _box([-x, 0, -z], [x, h, -z + t]), _box([-x, 0, z - t], [x, h, z]),
-        _box([-x, 0, -z], [-x + t, h, z]), _box([x - t, 0, -z], [x, h, z]),
-        _box([px0, 0, pz0], [px1, h, pz1]),
-    ])
+    world = trimesh.util.concatenate(walled_room(-x, x, -z, z, ceiling=False)
+                                     + [slab(px0, px1, pz0, pz1, 0.0, WALL_HEIGHT)])
     source = world.copy()  # world (x, y, z) is source (x, -z, y): a rotation, windings kept
     source.vertices = world.vertices[:, [0, 2, 1]] * [1, -1, 1]
     folder = tmp_path_factory.mktemp("stage_scene")

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import trimesh
+from meshes import WALL_HEIGHT, slab, walled_room
 
 from waypoint_vln.data.episodes import Episode, Goal, Instruction
 from waypoint_vln.env.base import EnvConfig
@@ -17,25 +18,16 @@ TINY_SIM = SimConfig(rgb_size=16, depth_size=16, render_threads=1)
 INSTRUCTION = [7, 8, 9, 10, 11]
 
 
-def _slab(x0, x1, z0, z1, y0, y1) -> trimesh.Trimesh:
-    box = trimesh.creation.box(extents=(x1 - x0, y1 - y0, z1 - z0))
-    box.apply_translation(((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2))
-    return box
-
-
 def open_room(size: float = 12.0) -> Scene:
     """An empty square room `size` m wide centred at the origin: floor at y = 0, 2.5 m walls, no ceiling."""
-    h, t, s = 2.5, 0.1, size / 2
-    parts = [_slab(-s, s, -s, s, -0.05, 0.0),
-             _slab(-s, s, -s, -s + t, 0, h), _slab(-s, s, s - t, s, 0, h),
-             _slab(-s, -s + t, -s, s, 0, h), _slab(s - t, s, -s, s, 0, h)]
-    return Scene(name="open_room", mesh=trimesh.util.concatenate(parts))
+    s = size / 2
+    return Scene(name="open_room", mesh=trimesh.util.concatenate(walled_room(-s, s, -s, s, ceiling=False)))
 
 
 def room_with_pillar() -> Scene:
     """The open room with a 2 x 2 m pillar at the origin (paths must go around it)."""
     room = open_room()
-    mesh = trimesh.util.concatenate([room.mesh, _slab(-1, 1, -1, 1, 0, 2.5)])
+    mesh = trimesh.util.concatenate([room.mesh, slab(-1, 1, -1, 1, 0, WALL_HEIGHT)])
     return Scene(name="pillar_room", mesh=mesh)
 
 
