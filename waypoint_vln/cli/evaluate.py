@@ -32,6 +32,8 @@ def register(app: typer.Typer) -> None:
         rrt_iterations: Annotated[int, typer.Option(min=1, help="RRT* iterations per episode.")] = 1500,
         sct_cache: Annotated[Path, typer.Option(help="Folder caching RRT* times (default <data>/sct_cache, or <out>/sct_cache if not writable).")] = None,
         compare: Annotated[bool, typer.Option("--compare", help="Print a side-by-side table of the RUNS directories and exit.")] = False,
+        overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the results of an earlier run in --out (its report included).")] = False,
+        resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted run in --out (same options): finished episodes are kept.")] = False,
     ) -> None:
         """Evaluate an agent on a split: writes episodes.jsonl, summary.json/.md, predictions.json."""
         from rich.console import Console
@@ -48,18 +50,25 @@ def register(app: typer.Typer) -> None:
             raise typer.BadParameter("run directories are only accepted with --compare")
         if data is None or out is None:
             raise typer.BadParameter("--data and --out are required to evaluate (or use --compare RUN...)")
+        if overwrite and resume:
+            raise typer.BadParameter("give --overwrite or --resume, not both")
+        existing = "overwrite" if overwrite else "resume" if resume else "new"
         summary = _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes, dtw, sct,
-                            rrt_iterations, sct_cache)
+                            rrt_iterations, sct_cache, existing)
+        for episode_id, reason in summary["skipped"].items():
+            typer.echo(f"skipped episode {episode_id}: {reason}", err=True)
         if report:
             from waypoint_vln.eval.report import write_report
 
             index = write_report(out, data, split, progress=True)
             console.print(f"report: {index}")
         console.print(compare_runs([out]), markup=False)
-        console.print(f"{summary['num_episodes']} episodes -> {out}")
+        skipped = f" ({summary['num_skipped']} skipped: summary.json lists them)" if summary["num_skipped"] else ""
+        console.print(f"{summary['num_episodes']} episodes{skipped} -> {out}")
 
 
-def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes, dtw, sct, rrt_iterations, sct_cache) -> dict:
+def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes, dtw, sct, rrt_iterations, sct_cache,
+              existing) -> dict:
     import os
 
     from waypoint_vln.data.episodes import load_split
@@ -95,4 +104,4 @@ def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, o
     except ValueError as e:
         raise typer.BadParameter(str(e)) from e
     return evaluate(factory, load_split(data, split), out, config, workers=workers, max_episodes=max_episodes,
-                    sct_cache=sct_cache, description=description)
+                    sct_cache=sct_cache, description=description, existing=existing)

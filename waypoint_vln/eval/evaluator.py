@@ -33,9 +33,11 @@ from typing import Any
 import numpy as np
 
 from waypoint_vln.agents.base import needs_observations
+from waypoint_vln.data.placement import unrunnable_episodes
 from waypoint_vln.env.base import EVAL_ALLOW_SLIDING, EnvConfig
 from waypoint_vln.eval.metrics import DTW_METHODS, episode_metrics, path_length
 from waypoint_vln.eval.motion_model import MotionModel, execution_time
+from waypoint_vln.eval.run_dir import RUN_FILE, EpisodeLog, claim_run_dir, run_identity
 from waypoint_vln.eval.sct import RRTStarConfig, minimal_time, sct
 from waypoint_vln.fileio import atomic_write_text, read_json, write_json
 from waypoint_vln.progress import ProgressBar
@@ -225,7 +227,16 @@ def _init_worker(*args) -> None:
 def _run_in_worker(episode_id: str) -> dict:
     if _SETUP_ERROR is not None:
         raise RuntimeError(f"evaluator worker setup failed: {type(_SETUP_ERROR).__name__}: {_SETUP_ERROR}") from _SETUP_ERROR
-    return _RUNNER.run(episode_id)
+    return _run_episode(_RUNNER, episode_id)
+
+
+def _run_episode(runner: _EpisodeRunner, episode_id: str) -> dict:
+    """The episode's record, or {"episode_id", "skipped": why} when its data make it fail
+    (`ValueError`: e.g. a start the simulator cannot place); other errors stop the run."""
+    try:
+        return runner.run(episode_id)
+    except ValueError as e:
+        return {"episode_id": episode_id, "skipped": f"{type(e).__name__}: {e}"}
 
 
 # ---------------------------------------------------------------- a whole split
@@ -267,6 +278,8 @@ def markdown_table(summaries: dict[str, dict]) -> str:
         shown_unit = "%" if unit == "fraction" else unit
         lines.append(f"| {short} | {shown_unit} | " + " | ".join(_format(s.get(key), unit) for s in summaries.values()) + " |")
     lines.append("| episodes | | " + " | ".join(str(s.get("num_episodes", "-")) for s in summaries.values()) + " |")
+    if any(s.get("num_skipped") for s in summaries.values()):
+        lines.append("| skipped episodes | | " + " | ".join(str(s.get("num_skipped", "-")) for s in summaries.values()) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -302,12 +315,16 @@ def evaluate(
     sct_cache: str | Path | None = None,
     progress: bool = True,
     description: str = "",
+    existing: str = "new",
 ) -> dict:
     """Evaluate the agent built by `agent_factory` on `split` (a `data.episodes.Split`).
 
     workers: processes (1 = in this process); max_episodes: the first K episodes of the split;
-    sct_cache: folder of cached RRT* times (default `out_dir/sct_cache`). Writes the run directory
-    (module docstring) and returns the summary dict.
+    sct_cache: folder of cached RRT* times (default `out_dir/sct_cache`); existing: what to do
+    with an earlier run in `out_dir` ("new": refuse a non-empty folder, "overwrite", "resume":
+    `eval.run_dir`). Episodes that cannot run on their scene (`data.placement`) or fail on their
+    data are skipped: `summary["skipped"]` maps their ids to the reason. Writes the run directory
+    (module docstring) and returns the summary dict; finished episodes are logged as they finish.
     """
     config.validate()
     if workers < 1:
@@ -320,28 +337,48 @@ def evaluate(
         raise ValueError(f"split {split.name}: duplicate episode ids; each episode must be evaluated exactly once")
     out_dir = Path(out_dir)
     sct_cache = Path(sct_cache) if sct_cache is not None else out_dir / "sct_cache"
-    init_args = (agent_factory, episodes, split.scenes_dir, split.ground_truth, config, sct_cache)
+    identity = run_identity(split.name, description, dataclasses.asdict(config), ids)
+    records = claim_run_dir(out_dir, existing, identity)
+    skipped: dict[str, str] = {}
+    for problem in unrunnable_episodes(dataclasses.replace(split, episodes=episodes)):
+        key = str(problem.episode_id)
+        skipped[key] = f"{skipped[key]}; " if key in skipped else ""
+        skipped[key] += f"{problem.field}: {problem.problem}"
+    todo = [e for e in episodes if str(e.episode_id) not in records and str(e.episode_id) not in skipped]
+    todo_ids = [str(e.episode_id) for e in todo]
     started = time.perf_counter()
-    records: dict[str, dict] = {}
-    with ProgressBar(len(ids), description or f"eval {split.name}", progress) as bar:
-        if workers == 1:
-            runner = _EpisodeRunner(*init_args)
-            for episode_id in ids:
-                records[episode_id] = runner.run(episode_id)
-                bar.advance()
-        else:
+    with ProgressBar(len(ids), description or f"eval {split.name}", progress, len(ids) - len(todo)) as bar, \
+            EpisodeLog(out_dir) as log:
+        def finished(result: dict) -> None:
+            key = str(result["episode_id"])
+            if "skipped" in result:
+                skipped[key] = result["skipped"]
+            else:
+                records[key] = result
+                log.append(result)
+            bar.advance()
+
+        if todo and workers == 1:
+            runner = _EpisodeRunner(agent_factory, todo, split.scenes_dir, split.ground_truth, config, sct_cache)
+            for episode_id in todo_ids:
+                finished(_run_episode(runner, episode_id))
+        elif todo:
+            init_args = (agent_factory, todo, split.scenes_dir, split.ground_truth, config, sct_cache)
             context = multiprocessing.get_context("forkserver")
-            with context.Pool(min(workers, len(ids)), initializer=_init_worker, initargs=init_args) as pool:
-                for record in pool.imap_unordered(_run_in_worker, ids):
-                    records[str(record["episode_id"])] = record
-                    bar.advance()
+            with context.Pool(min(workers, len(todo)), initializer=_init_worker, initargs=init_args) as pool:
+                for result in pool.imap_unordered(_run_in_worker, todo_ids):
+                    finished(result)
     seconds = time.perf_counter() - started
-    ordered = [records[i] for i in ids]
-    summary = {**summarize(ordered), "success_distance": config.success_distance}
+    ordered = [records[i] for i in ids if i in records]
+    if not ordered:
+        first = next(iter(skipped.items()))
+        raise ValueError(f"split {split.name}: no episode could be evaluated; all {len(skipped)} were skipped "
+                         f"(episode {first[0]}: {first[1]})")
+    summary = {**summarize(ordered), "success_distance": config.success_distance,
+               "num_skipped": len(skipped), "skipped": {i: skipped[i] for i in ids if i in skipped}}
     atomic_write_text(out_dir / "episodes.jsonl", "".join(json.dumps(r) + "\n" for r in ordered))
     write_json(out_dir / "summary.json", summary, indent=2)
     atomic_write_text(out_dir / "summary.md", markdown_table({out_dir.name or "run": summary}))
     write_json(out_dir / "predictions.json", predictions(ordered))
-    write_json(out_dir / "run.json", {"split": split.name, "agent": description, "workers": workers,
-                                      "episodes": len(ids), "seconds": seconds, "config": dataclasses.asdict(config)}, indent=2)
+    write_json(out_dir / RUN_FILE, {**identity, "status": "complete", "workers": workers, "seconds": seconds}, indent=2)
     return summary
