@@ -6,8 +6,11 @@ Bad input ends any command with one line `error: ...` and exit status 2 (`cli.er
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import typer
 
+from waypoint_vln import __version__
 from waypoint_vln.cli import bench, data, evaluate, robot, scene, train
 from waypoint_vln.cli.errors import OneLineErrors
 
@@ -18,6 +21,22 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
+
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"waypoint-vln {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[bool, typer.Option("--version", callback=_print_version, is_eager=True,
+                                          help="Print the version and exit.")] = False,
+) -> None:
+    """Options before any command."""
+
 
 for _module in (scene, data, evaluate, robot, train, bench):
     _module.register(app)
