@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from waypoint_vln.agents.runner import EpisodeResult
 from waypoint_vln.env.actions import WaypointAction
 from waypoint_vln.models.distributions import (
     BinnedCategorical,
@@ -15,7 +16,6 @@ from waypoint_vln.models.distributions import (
 )
 from waypoint_vln.models.variants import variant
 from waypoint_vln.train.builders import make_envs
-from waypoint_vln.train.driver import EpisodeResult
 from waypoint_vln.train.il import (
     ILTrainer,
     collect_round,
@@ -169,7 +169,7 @@ def test_resume_into_a_different_config_names_the_keys(tiny_data, tmp_path):
 def test_il_overfits_a_handful_of_training_episodes(tiny_data, tmp_path):
     """Teacher forcing on 3 training episodes (WPN D/D, so the mode can match the labels exactly)
     until the policy's mode succeeds on all of them: training SR 1.0 (about 125 steps here)."""
-    from waypoint_vln.train.driver import evaluate_policy
+    from waypoint_vln.train.trainer import evaluate_policy
 
     cfg = small_config(tiny_data, tmp_path, "train.split_episodes=3", "train.num_envs=3", "il.mode=teacher_forcing",
                        "il.batch_episodes=3", "il.lr=3e-3", "model.hidden_size=64", "model.offset=discrete")

@@ -1,4 +1,5 @@
-"""A trained checkpoint as an `Agent`: the policy acts with the mode of every distribution.
+"""A trained policy acting: `PolicyActor` (batched over envs, for `agents.runner.run_episodes`) and
+`PolicyAgent` (a checkpoint as an evaluator `Agent`, the mode of every distribution).
 
 `policy_agent_factory(checkpoint, navigator)` returns a picklable zero-argument factory; the
 evaluator calls it inside each worker, so the weights are loaded there, not pickled. The agent
@@ -12,48 +13,87 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import torch
 
 from waypoint_vln.env.actions import WaypointAction
+from waypoint_vln.env.vector import stack_observations
 from waypoint_vln.fileio import DataFileError
 from waypoint_vln.models.checkpoint import Checkpoint
+from waypoint_vln.models.distributions import WaypointActionBatch
 from waypoint_vln.models.wpn import ModelConfig, ModelConfigError, WaypointPolicy
 
 INSTRUCTION_MODES = ("given", "padding")
 
 
-class PolicyAgent:
-    """Deterministic (mode) waypoint agent of a trained `WaypointPolicy`.
+def observations_to_tensors(observations: dict[str, np.ndarray], device: torch.device | str = "cpu") -> dict[str, torch.Tensor]:
+    """Stacked env observations -> tensors on `device` (dtypes kept: images stay uint8 / float32)."""
+    return {k: torch.as_tensor(np.asarray(v)).to(device) for k, v in observations.items()}
 
-    instruction: "given" (the episode's tokens) or "padding" (every token replaced by PAD: the
-    language ablation, how much of the success comes from the instruction).
+
+def env_actions(action: WaypointActionBatch) -> list[WaypointAction]:
+    """One `WaypointAction` per env (STOP, or frame + offset + distance)."""
+    return [WaypointAction(**d) for d in action.to_dicts()]
+
+
+class PolicyActor:
+    """A `WaypointPolicy` acting for `num_envs` envs in one batched forward pass (an
+    `agents.runner.Actor`): recurrent state per slot, reset when `start` begins an episode there.
+
+    deterministic: the mode of every distribution (evaluation), else a sample drawn with
+    `generator`. instruction: "given" (the episode's tokens) or "padding" (every token replaced by
+    PAD: the language ablation, how much of the success comes from the instruction).
     """
+
+    def __init__(self, policy: WaypointPolicy, num_envs: int, deterministic: bool = True,
+                 generator: torch.Generator | None = None, device: torch.device | str = "cpu",
+                 instruction: str = "given"):
+        if instruction not in INSTRUCTION_MODES:
+            raise ValueError(f"policy actor: instruction must be one of {INSTRUCTION_MODES}, got {instruction!r}")
+        self.policy, self.deterministic, self.generator, self.device = policy, deterministic, generator, device
+        self.instruction = instruction
+        self.rnn = policy.initial_state(num_envs, device)
+        self.masks = torch.zeros(num_envs, device=device)
+
+    def start(self, slot: int, env: Any = None) -> None:
+        self.masks[slot] = 0.0
+
+    def actions(self, slots: list[int], observations: list[dict]) -> list[WaypointAction]:
+        """The policy's actions for `slots` given each one's latest observation."""
+        batch = observations_to_tensors(stack_observations(observations), self.device)
+        if self.instruction == "padding":
+            batch["instruction"] = torch.zeros_like(batch["instruction"])
+        action, _, _, states = self.policy.act(batch, self.rnn[slots], self.masks[slots], self.deterministic,
+                                               self.generator)
+        self.rnn[slots] = states
+        self.masks[slots] = 1.0
+        return env_actions(action)
+
+    def act(self, slots: list[int], envs: list[Any], observations: list[dict]) -> list[tuple[WaypointAction, None]]:
+        return [(a, None) for a in self.actions(slots, observations)]
+
+
+class PolicyAgent:
+    """Deterministic (mode) waypoint `Agent` of a trained `WaypointPolicy` (a one-env `PolicyActor`);
+    `instruction` as there."""
 
     action_space: Literal["waypoint", "lowlevel"] = "waypoint"
     needs_observations: bool = True  # it acts on the rendered panorama
 
     def __init__(self, policy: WaypointPolicy, navigator: str, instruction: str = "given", device: str = "cpu"):
         self.policy, self.navigator, self.instruction, self.device = policy, navigator, instruction, device
-        self._rnn = None
-        self._mask = None
+        self._actor: PolicyActor | None = None
 
     def reset(self, episode: Any, env: Any) -> None:
         env_navigator = getattr(getattr(env, "config", None), "navigator", None)
         if env_navigator is not None and env_navigator != self.navigator:
             raise ValueError(f"policy agent built for navigator {self.navigator!r}, but the env uses {env_navigator!r}")
-        self._rnn = self.policy.initial_state(1, self.device)
-        self._mask = torch.zeros(1, device=self.device)
+        self._actor = PolicyActor(self.policy, 1, deterministic=True, device=self.device, instruction=self.instruction)
 
-    @torch.no_grad()
     def act(self, observations: dict) -> WaypointAction:
-        if self._rnn is None:
+        if self._actor is None:
             raise RuntimeError("PolicyAgent.act: call reset(episode, env) first")
-        obs = {k: torch.as_tensor(v).unsqueeze(0).to(self.device) for k, v in observations.items()}
-        if self.instruction == "padding":
-            obs["instruction"] = torch.zeros_like(obs["instruction"])
-        action, _, _, self._rnn = self.policy.act(obs, self._rnn, self._mask, deterministic=True)
-        self._mask = torch.ones(1, device=self.device)
-        return WaypointAction(**action.to_dicts()[0])
+        return self._actor.actions([0], [observations])[0]
 
 
 @dataclass(frozen=True)

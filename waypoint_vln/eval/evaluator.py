@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from waypoint_vln.agents.base import needs_observations
+from waypoint_vln.agents.runner import AgentActor, run_episodes
 from waypoint_vln.data.placement import unrunnable_episodes
 from waypoint_vln.env.base import EVAL_ALLOW_SLIDING, EnvConfig
 from waypoint_vln.eval.metrics import DTW_METHODS, episode_metrics, path_length
@@ -150,6 +151,7 @@ class _EpisodeRunner:
 
     def __init__(self, agent_factory, episodes, scenes_dir, ground_truth, config: EvalConfig, sct_cache):
         self.agent = agent_factory()
+        self.actor = AgentActor([self.agent])
         self.episodes = {str(e.episode_id): e for e in episodes}
         self.ground_truth = ground_truth
         self.config = config
@@ -172,14 +174,8 @@ class _EpisodeRunner:
 
     def run(self, episode_id: str) -> dict:
         episode = self.episodes[episode_id]
-        observations, _ = self.env.reset(options={"episode_id": episode.episode_id})
-        self.agent.reset(episode, self.env)
-        steps, done = 0, False
-        while not done:
-            observations, _, terminated, truncated, info = self.env.step(self.agent.act(observations))
-            steps += 1
-            done = terminated or truncated
-        trajectory = info["trajectory"]
+        (played,) = run_episodes([self.env], [episode.episode_id], self.actor)
+        trajectory, steps = played.trajectory, played.steps
         record = {"episode_id": episode.episode_id, "scene_id": episode.scene_id,
                   "instruction": episode.instruction.instruction_text, **trajectory.to_dict()}
         record["metrics"] = self._metrics(episode, trajectory, steps)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from waypoint_vln.env.actions import WaypointAction
+from waypoint_vln.agents.policy import env_actions, observations_to_tensors
 from waypoint_vln.models.distributions import WaypointActionBatch
 from waypoint_vln.models.wpn import WaypointPolicy
 from waypoint_vln.train.ppo import PolicyEvaluation
@@ -20,22 +20,12 @@ from waypoint_vln.train.rollout import MiniBatch, TensorDict
 ACTION_KEYS = ("stop", "frame", "offset", "distance")
 
 
-def observations_to_tensors(observations: dict[str, np.ndarray], device: torch.device | str = "cpu") -> TensorDict:
-    """Stacked env observations -> tensors on `device` (dtypes kept: images stay uint8 / float32)."""
-    return {k: torch.as_tensor(np.asarray(v)).to(device) for k, v in observations.items()}
-
-
 def action_tensors(action: WaypointActionBatch) -> TensorDict:
     return {k: getattr(action, k).detach().cpu() for k in ACTION_KEYS}
 
 
 def action_batch(actions: TensorDict, device: torch.device | str = "cpu") -> WaypointActionBatch:
     return WaypointActionBatch(**{k: actions[k].to(device) for k in ACTION_KEYS})
-
-
-def env_actions(action: WaypointActionBatch) -> list[WaypointAction]:
-    """One `WaypointAction` per env (STOP, or frame + offset + distance)."""
-    return [WaypointAction(**d) for d in action.to_dicts()]
 
 
 class WaypointActorCritic:

@@ -30,19 +30,20 @@ import numpy as np
 import torch
 
 from waypoint_vln import seeding
+from waypoint_vln.agents.policy import PolicyActor
+from waypoint_vln.agents.runner import EpisodeResult, run_episodes
 from waypoint_vln.env.actions import WaypointAction
 from waypoint_vln.env.base import ANGLE_FEATURES
 from waypoint_vln.fileio import DataFileError, atomic_write_bytes
 from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES, wrap_angle
 from waypoint_vln.models.checkpoint import Checkpoint
 from waypoint_vln.models.distributions import WaypointActionBatch, WaypointDistribution
-from waypoint_vln.models.wpn import ModelConfig
+from waypoint_vln.models.wpn import ModelConfig, WaypointPolicy
 from waypoint_vln.progress import ProgressBar
 from waypoint_vln.sim.agent import forward_vector
 from waypoint_vln.train.builders import expert_for, make_envs
 from waypoint_vln.train.config import ExperimentConfig
 from waypoint_vln.train.distributed import DistributedContext, resolve_device
-from waypoint_vln.train.driver import EpisodeResult, drive
 from waypoint_vln.train.signals import StopRequest
 from waypoint_vln.train.trainer import Trainer
 
@@ -222,37 +223,56 @@ def round_beta(cfg: ExperimentConfig, round_index: int) -> float:
     return cfg.il.beta * cfg.il.beta_decay**round_index
 
 
-def collect_round(cfg: ExperimentConfig, envs: list, policy, round_index: int, data_dir: Path,
+class ExpertPolicyMixture:
+    """The actor of a collection round (`agents.runner.Actor`): at every step it computes the
+    expert's label in the model's action space and keeps (compact observation, label) as the step's
+    payload; the env executes the label with probability `beta`, else the policy's sampled action
+    (`policy` None: always the label)."""
+
+    def __init__(self, cfg: ExperimentConfig, policy: PolicyActor | None, beta: float, coins: np.random.Generator):
+        self.model, self.expert = cfg.model, expert_for(cfg.model)
+        self.policy, self.beta, self.coins = policy, beta, coins
+        self.instructions: dict[str, np.ndarray] = {}
+        """Instruction tokens of every episode played (by episode id), for its shard."""
+
+    def start(self, slot: int, env) -> None:
+        if self.policy is not None:
+            self.policy.start(slot)
+
+    def act(self, slots: list[int], envs: list, observations: list[dict]) -> list[tuple[WaypointAction, tuple]]:
+        proposals = self.policy.actions(slots, observations) if self.policy is not None else [None] * len(slots)
+        choices = []
+        for env, obs, proposal in zip(envs, observations, proposals, strict=True):
+            label = to_model_space(self.expert.next_waypoint(env.sim, env.goal), self.model, clear_path_check(env.sim))
+            self.instructions[str(env.episode.episode_id)] = obs["instruction"]
+            use_expert = proposal is None or self.coins.random() < self.beta
+            choices.append((label if use_expert else proposal, (_compact(obs), label)))
+        return choices
+
+
+def collect_round(cfg: ExperimentConfig, envs: list, policy: WaypointPolicy, round_index: int, data_dir: Path,
                   device: torch.device, on_episode: Callable[[EpisodeResult], None] | None = None,
                   should_stop: Callable[[], bool] | None = None) -> list[Path]:
-    """Roll out the expert/policy mixture of round `round_index` and write one shard per episode."""
+    """Roll out the expert/policy mixture of round `round_index` and write one shard per episode
+    (a stopped round writes the episodes it finished)."""
     beta = round_beta(cfg, round_index)
-    expert = expert_for(cfg.model)
     coins = seeding.rng(cfg.seed, seeding.RunStream.DAGGER_COINS, round_index)
     generator = torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, seeding.TorchStream.DAGGER_ACTIONS, round_index))
     ids = episode_ids_for_round(cfg, [e.episode_id for e in envs[0].episodes], round_index)
     out_dir = data_dir / f"iter{round_index:03d}"
     paths: list[Path] = []
-    instructions: dict[str, np.ndarray] = {}
-
-    def decide(i: int, env, obs: dict, proposal: WaypointAction | None):
-        label = to_model_space(expert.next_waypoint(env.sim, env.goal), cfg.model, clear_path_check(env.sim))
-        instructions[str(env.episode.episode_id)] = obs["instruction"]
-        use_expert = proposal is None or coins.random() < beta
-        return (label if use_expert else proposal), (_compact(obs), label)
+    sampler = PolicyActor(policy, len(envs), deterministic=False, generator=generator, device=device) if beta < 1.0 else None
+    actor = ExpertPolicyMixture(cfg, sampler, beta, coins)
 
     def finished(result: EpisodeResult) -> None:
-        instruction = instructions.pop(result.episode_id)
+        instruction = actor.instructions.pop(result.episode_id)
         paths.append(write_shard(out_dir / f"{result.episode_id}.pt", result, instruction, beta))
         if on_episode is not None:
             on_episode(result)
 
-    use_policy = policy if beta < 1.0 else None
-    if use_policy is not None:
-        use_policy.eval()
+    policy.eval()
     try:
-        drive(envs, ids, use_policy, decide, generator=generator, max_steps=cfg.il.max_steps,
-              device=device, on_episode=finished)
+        run_episodes(envs, ids, actor, max_steps=cfg.il.max_steps, on_episode=finished, should_stop=should_stop)
     finally:
         policy.train()
     return sorted(paths)

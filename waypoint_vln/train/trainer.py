@@ -21,11 +21,14 @@ from typing import Any, ClassVar
 import torch
 
 from waypoint_vln import seeding
+from waypoint_vln.agents.policy import PolicyActor
+from waypoint_vln.agents.runner import run_episodes
 from waypoint_vln.config import ConfigError, to_dict, to_yaml
 from waypoint_vln.data.episodes import Split, load_split
 from waypoint_vln.env.base import EVAL_ALLOW_SLIDING
 from waypoint_vln.fileio import DataFileError, atomic_write_text, read_json
 from waypoint_vln.models.checkpoint import Checkpoint
+from waypoint_vln.models.wpn import WaypointPolicy
 from waypoint_vln.progress import ProgressBar
 from waypoint_vln.train.builders import build_policy, make_envs, resolve_out_dir
 from waypoint_vln.train.config import ExperimentConfig
@@ -35,10 +38,30 @@ from waypoint_vln.train.distributed import (
     gather_objects,
     sum_over_ranks,
 )
-from waypoint_vln.train.driver import evaluate_policy
 from waypoint_vln.train.resume import capture_rng, check_resume_config, restore_rng, resume_point
 from waypoint_vln.train.scalars import ScalarLogger
 from waypoint_vln.train.signals import StopRequest
+
+
+def evaluate_policy(policy: WaypointPolicy, envs: list, episode_ids: list,
+                    device: torch.device | str = "cpu") -> dict[str, float]:
+    """Mean success (SR), SPL, NE (m), TL (m) and steps of the policy's mode on `episode_ids`,
+    played on `envs` with the policy batched across them."""
+    was_training = policy.training
+    policy.eval()
+    try:
+        results = run_episodes(envs, episode_ids, PolicyActor(policy, len(envs), deterministic=True, device=device))
+    finally:
+        policy.train(was_training)
+    n = max(len(results), 1)
+    return {
+        "success": sum(r.success for r in results) / n,
+        "spl": sum(r.spl for r in results) / n,
+        "distance_to_goal": sum(r.distance_to_goal for r in results) / n,
+        "path_length": sum(r.path_length for r in results) / n,
+        "steps": sum(r.steps for r in results) / n,
+        "episodes": float(len(results)),
+    }
 
 
 def benchmark_identity(cfg: ExperimentConfig, split: Split) -> dict[str, Any]:
