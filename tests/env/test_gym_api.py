@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 
@@ -17,8 +18,9 @@ from waypoint_vln.data.benchmark import Profile, generate_benchmark
 from waypoint_vln.env.actions import MOVE_FORWARD, STOP, WaypointAction
 from waypoint_vln.env.lowlevel_env import LowLevelNavEnv
 from waypoint_vln.env.map_view import PICTURE_SIZE_PX
-from waypoint_vln.env.registration import LOWLEVEL_NAV_ID, WAYPOINT_NAV_ID
+from waypoint_vln.env.registration import LOWLEVEL_NAV_ID, WAYPOINT_NAV_ID, make_lowlevel_nav
 from waypoint_vln.env.spaces import waypoint_action_from_sample, waypoint_action_to_sample
+from waypoint_vln.env.vector import SyncVectorEnv
 from waypoint_vln.env.waypoint_env import WaypointNavEnv
 
 EPISODES = [worlds.episode(i, "open", [0.3 * i, 0.0, 1.0], [-2.0, 0.0, -3.0 + i], heading=0.5 * i) for i in range(4)]
@@ -141,25 +143,36 @@ def test_wrappers_apply(mini_data):
     env = gymnasium.wrappers.FilterObservation(env, ["instruction", "prev_action"])
     obs, _ = env.reset(seed=0)
     assert set(obs) == {"instruction", "prev_action"} and obs in env.observation_space
-    for t in range(3):
+    for _ in range(3):
         obs, reward, terminated, truncated, info = env.step(MOVE_FORWARD)
     assert truncated and not terminated and info["episode"]["l"] == 3
 
 
 def test_async_vector_env_autoresets_like_the_project_vector_env(mini_data):
     """Under gymnasium's AsyncVectorEnv in SAME_STEP mode an env that ends is reset in the same
-    step, and infos["final_obs"] / ["final_info"] hold the finished episode's last values."""
+    step, and infos["final_obs"] / ["final_info"] hold the finished episode's last values: what
+    the project's vector envs return, per env, as infos[i]["final_observation"] / ["final_info"]."""
+    actions = [np.array([MOVE_FORWARD, MOVE_FORWARD]), np.array([STOP, MOVE_FORWARD])]
+    ours = SyncVectorEnv([functools.partial(make_lowlevel_nav, mini_data, "val_unseen", render=False)] * 2)
+    ours.reset(seeds=[0, 1])  # what gymnasium's reset(seed=0) gives env i: seed 0 + i
+    our_steps = [ours.step(list(a)) for a in actions]
     envs = gymnasium.make_vec(LOWLEVEL_NAV_ID, num_envs=2, vectorization_mode="async",
                               vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP},
                               data_dir=str(mini_data), split="val_unseen", render=False)
     try:
         obs, _ = envs.reset(seed=0)
         assert obs["instruction"].shape == (2, 200)
-        envs.step(np.array([MOVE_FORWARD, MOVE_FORWARD]))
-        obs, rewards, terminated, truncated, infos = envs.step(np.array([STOP, MOVE_FORWARD]))
+        envs.step(actions[0])
+        obs, rewards, terminated, truncated, infos = envs.step(actions[1])
         assert terminated.tolist() == [True, False]
         assert infos["_final_obs"].tolist() == [True, False]
         assert infos["final_info"]["num_steps"][0] == 2
         assert obs["prev_frame"][0] == -1 and obs["prev_frame"][1] == 0  # env 0 already restarted
     finally:
         envs.close()
+    our_obs, our_rewards, our_terminated, _, our_infos = our_steps[-1]
+    assert our_terminated.tolist() == terminated.tolist() and our_rewards == pytest.approx(rewards)
+    for key in obs:
+        np.testing.assert_array_equal(our_obs[key], obs[key])
+        np.testing.assert_array_equal(our_infos[0]["final_observation"][key], infos["final_obs"][0][key])
+    assert our_infos[0]["final_info"]["num_steps"] == infos["final_info"]["num_steps"][0]
