@@ -44,7 +44,7 @@ bench: $(STAMP)
 	$(CLI) bench all --json-dir bench_results
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check waypoint_vln tests
+	$(VENV)/bin/ruff check waypoint_vln tests examples
 
 clean:
 	rm -rf $(VENV) $(DEMO_DIR) bench_results

@@ -40,7 +40,7 @@ from waypoint_vln.eval.metrics import DTW_METHODS, episode_metrics, path_length
 from waypoint_vln.eval.motion_model import MotionModel, execution_time
 from waypoint_vln.eval.run_dir import RUN_FILE, EpisodeLog, claim_run_dir, run_identity
 from waypoint_vln.eval.sct import RRTStarConfig, minimal_time, sct
-from waypoint_vln.fileio import atomic_write_text, read_json, write_json
+from waypoint_vln.fileio import DataFileError, atomic_write_text, read_json, write_json
 from waypoint_vln.progress import ProgressBar
 from waypoint_vln.task import SUCCESS_DISTANCE
 
@@ -289,8 +289,20 @@ def compare_runs(run_dirs: Sequence[str | Path]) -> str:
         name = Path(run_dir).name or str(run_dir)
         while name in summaries:  # two runs with the same folder name: fall back to longer labels
             name = f"{name} ({len(summaries) + 1})"
-        summaries[name] = read_json(path)
+        summaries[name] = _summary_of(path)
     return markdown_table(summaries)
+
+
+def _summary_of(path: Path) -> dict:
+    """A run's `summary.json`; `DataFileError` naming the file and key when it is not one."""
+    summary = read_json(path)
+    if not isinstance(summary, dict):
+        raise DataFileError(f"{path}: not a run summary (expected a JSON object of metrics)")
+    for key, _, _ in METRICS:
+        value = summary.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | float)):
+            raise DataFileError(f"{path}: field {key!r}: expected a number or null, got {value!r}")
+    return summary
 
 
 def read_records(run_dir: str | Path) -> list[dict]:
