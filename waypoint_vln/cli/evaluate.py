@@ -78,16 +78,10 @@ def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, o
         from waypoint_vln.agents.policy import policy_agent_factory
 
         navigator = navigator or "cn"
-        try:
-            factory = policy_agent_factory(checkpoint, navigator, instruction)
-        except (ValueError, FileNotFoundError) as e:
-            raise typer.BadParameter(str(e)) from e
+        factory = policy_agent_factory(checkpoint, navigator, instruction)
         description = f"{checkpoint} ({navigator}, instruction {instruction})"
     else:
-        try:
-            factory, default_navigator = builtin_agent(agent)
-        except ValueError as e:
-            raise typer.BadParameter(str(e)) from e
+        factory, default_navigator = builtin_agent(agent)
         if navigator is not None and navigator != default_navigator:
             raise typer.BadParameter(f"--navigator {navigator}: agent {agent} runs with the {default_navigator} navigator")
         navigator, description = default_navigator, agent
@@ -96,12 +90,9 @@ def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, o
     # a trained model's factory says which frame sizes it was trained with
     sizes = {k: int(getattr(factory, k)) for k in ("rgb_size", "depth_size") if hasattr(factory, k)}
     config = EvalConfig(navigator=navigator, dtw_method=dtw, robot=robot, compute_sct=sct, rrt_iterations=rrt_iterations, **sizes)
-    try:
-        config.validate()
-        from waypoint_vln.eval.motion_model import MotionModel
+    config.validate()
+    from waypoint_vln.eval.motion_model import MotionModel
 
-        MotionModel.load(robot)
-    except ValueError as e:
-        raise typer.BadParameter(str(e)) from e
+    MotionModel.load(robot)
     return evaluate(factory, load_split(data, split), out, config, workers=workers, max_episodes=max_episodes,
                     sct_cache=sct_cache, description=description, existing=existing)

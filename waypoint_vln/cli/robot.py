@@ -21,12 +21,9 @@ def register(app: typer.Typer) -> None:
         """Fit a quadratic rotation and a linear translation time model by least squares."""
         from rich.console import Console
 
-        from waypoint_vln.eval.motion_model import MotionModelError, fit, read_timings_csv
+        from waypoint_vln.eval.motion_model import fit, read_timings_csv
 
-        try:
-            result = fit(read_timings_csv(timings), name=name or out.stem, source=str(timings))
-        except (MotionModelError, FileNotFoundError) as e:
-            raise typer.BadParameter(str(e)) from e
+        result = fit(read_timings_csv(timings), name=name or out.stem, source=str(timings))
         m = result.model
         result.model.save(out, comment=f"fitted from {timings}\n{result.summary()}")
         console = Console()
@@ -42,12 +39,9 @@ def register(app: typer.Typer) -> None:
         """Print a profile's coefficients and example command times."""
         from rich.console import Console
 
-        from waypoint_vln.eval.motion_model import MotionModel, MotionModelError, builtin_profiles
+        from waypoint_vln.eval.motion_model import MotionModel, builtin_profiles
 
-        try:
-            m = MotionModel.load(profile)
-        except MotionModelError as e:
-            raise typer.BadParameter(str(e)) from e
+        m = MotionModel.load(profile)
         console = Console()
         console.print(f"{m.name}: {m.description}  (built-in: {', '.join(builtin_profiles())})")
         for angle in (15, 90, 180):

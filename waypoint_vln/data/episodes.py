@@ -412,7 +412,10 @@ def _validate_ground_truth(ground_truth: dict[str, GroundTruth], episode_ids: se
 
 
 def split_paths(data_dir: str | Path, split: str) -> tuple[Path, Path]:
-    """(`{split}.json.gz`, `{split}_gt.json.gz`) paths of a split below `data_dir`."""
+    """(`{split}.json.gz`, `{split}_gt.json.gz`) paths of a split below `data_dir`; `ValueError`
+    when `split` is not a plain name (a path would leave `data_dir`)."""
+    if not split or any(c in split for c in "/\\\x00") or split in (".", ".."):
+        raise ValueError(f"split {split!r}: expected a split name such as val_unseen, not a path")
     folder = Path(data_dir) / split
     return folder / f"{split}.json.gz", folder / f"{split}_gt.json.gz"
 

@@ -26,6 +26,9 @@ from waypoint_vln.fileio import DataFileError, atomic_write_text
 ZERO_TOLERANCE = 1e-6
 """Angles (degrees) and distances (metres) at or below this are no motion and cost 0 s."""
 
+MAX_TURN_DEG = 360.0
+"""Largest rotation a profile must time sensibly (degrees; merged discrete turns can exceed 180)."""
+
 DEFAULT_PROFILE = "locobot-movebase"
 PROFILE_DIR = Path(__file__).resolve().parents[1] / "resources" / "robots"
 
@@ -50,6 +53,32 @@ class MotionModel:
     translate_constant: float
     """s per translation command"""
     description: str = ""
+
+    def __post_init__(self) -> None:
+        problem = self.problem()
+        if problem is not None:
+            raise MotionModelError(f"robot profile {self.name!r}: {problem}")
+
+    def problem(self) -> str | None:
+        """Why these coefficients are no motion model (None when they are one): every
+        coefficient finite; translation time rising with the distance (linear > 0, constant >= 0);
+        rotation time > 0 for any turn and never falling with the angle up to `MAX_TURN_DEG`
+        (constant >= 0, linear >= 0, linear + 2 quadratic MAX_TURN_DEG >= 0). Zero or negative
+        times would make EET meaningless and let RRT* loop through ever cheaper cycles."""
+        numbers = (self.rotate_quadratic, self.rotate_linear, self.rotate_constant,
+                   self.translate_linear, self.translate_constant)
+        if not all(isinstance(v, int | float) and np.isfinite(v) for v in numbers):
+            return f"coefficients must be finite numbers, got {numbers}"
+        if not (self.translate_linear > 0 and self.translate_constant >= 0):
+            return (f"translation time = {self.translate_linear:.6g} x + {self.translate_constant:.6g} s must grow "
+                    "with the distance x (linear > 0, constant >= 0)")
+        rising = self.rotate_linear >= 0 and self.rotate_linear + 2 * self.rotate_quadratic * MAX_TURN_DEG >= 0
+        positive = self.rotate_constant > 0 or self.rotate_linear > 0 or self.rotate_quadratic > 0
+        if not (self.rotate_constant >= 0 and rising and positive):
+            return (f"rotation time = {self.rotate_quadratic:.6g} phi^2 + {self.rotate_linear:.6g} phi + "
+                    f"{self.rotate_constant:.6g} s must be > 0 and must not fall as phi grows from 0 to "
+                    f"{MAX_TURN_DEG:.0f} deg (constant >= 0, linear >= 0, linear + {2 * MAX_TURN_DEG:.0f} quadratic >= 0)")
+        return None
 
     def rotation_time(self, angle_deg: float | np.ndarray) -> float | np.ndarray:
         """Seconds to turn by `angle_deg` degrees (sign ignored); 0 for a zero angle. Vectorised."""
@@ -106,14 +135,13 @@ class MotionModel:
                 translate_constant=float(translation["constant"]),
                 description=str(data.get("description", "")),
             )
+        except MotionModelError as e:
+            raise MotionModelError(f"{source}: {e}") from e
         except (KeyError, TypeError, ValueError) as e:
             raise MotionModelError(
                 f"{source}: robot profile needs rotation.{{quadratic,linear,constant}} and "
                 f"translation.{{linear,constant}} numbers ({type(e).__name__}: {e})"
             ) from e
-        numbers = dataclasses.astuple(model)[1:6]
-        if not all(np.isfinite(numbers)):
-            raise MotionModelError(f"{source}: robot profile coefficients must be finite, got {numbers}")
         return model
 
     @classmethod
@@ -205,6 +233,8 @@ def fit(rows: Sequence[tuple[str, float, float]], name: str = "fitted", source: 
             raise MotionModelError(f"{source}: row {index + 1}: command {command!r} must be 'rotate' or 'translate'")
         if not (np.isfinite(amount) and np.isfinite(seconds)) or abs(amount) <= ZERO_TOLERANCE:
             raise MotionModelError(f"{source}: row {index + 1}: amount must be non-zero and finite, seconds finite")
+        if not seconds > 0:
+            raise MotionModelError(f"{source}: row {index + 1}: seconds = {seconds:g}; a {command} takes a positive time")
         (rotations if command == "rotate" else translations).append((abs(amount), seconds))
     rot, tra = np.array(rotations).reshape(-1, 2), np.array(translations).reshape(-1, 2)
     if len(np.unique(rot[:, 0])) < 3 or len(np.unique(tra[:, 0])) < 2:
@@ -216,8 +246,12 @@ def fit(rows: Sequence[tuple[str, float, float]], name: str = "fitted", source: 
     tra_design = np.stack([tra[:, 0], np.ones(len(tra))], axis=1)
     (a2, a1, a0), *_ = np.linalg.lstsq(rot_design, rot[:, 1], rcond=None)
     (b1, b0), *_ = np.linalg.lstsq(tra_design, tra[:, 1], rcond=None)
-    model = MotionModel(name, float(a2), float(a1), float(a0), float(b1), float(b0),
-                        description=f"least-squares fit of {source}")
+    try:
+        model = MotionModel(name, float(a2), float(a1), float(a0), float(b1), float(b0),
+                            description=f"least-squares fit of {source}")
+    except MotionModelError as e:
+        raise MotionModelError(f"{source}: the timings do not give a motion model: {e}; times must be positive and "
+                               "grow with the angle / distance") from e
     return FitResult(model, rot[:, 1] - rot_design @ [a2, a1, a0], tra[:, 1] - tra_design @ [b1, b0])
 
 

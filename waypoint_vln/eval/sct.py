@@ -186,17 +186,26 @@ class _Tree:
         return True
 
     def _shift_subtree(self, root: int, shift: float) -> None:
-        stack = [root]
+        stack, visited = [root], 0
         while stack:
             i = stack.pop()
             self.cost[i] += shift
             stack.extend(self.children[i])
+            visited += 1
+            self._check_bounded(visited)
 
     def path_to(self, node: int) -> list[int]:
         out = [node]
         while self.parent[out[-1]] >= 0:
             out.append(int(self.parent[out[-1]]))
+            self._check_bounded(len(out))
         return out[::-1]
+
+    def _check_bounded(self, steps: int) -> None:
+        # A tree walk visits each of the n nodes at most once; more means a cycle, which only
+        # negative edge costs could create (MotionModel refuses them). Stop instead of looping.
+        if steps > self.n:
+            raise RuntimeError(f"RRT*: tree walk exceeded its {self.n} nodes (a cycle); edge costs must be >= 0")
 
 
 class _Planner:
