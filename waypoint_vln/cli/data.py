@@ -100,7 +100,7 @@ def register(app: typer.Typer) -> None:
     def generate(
         out: Annotated[Path, typer.Option(help="Output data directory (splits, scenes, benchmark.json).")],
         profile: Annotated[str, typer.Option(help="Benchmark size: tiny (seconds) or standard (VLN-CE sized, minutes).")] = "tiny",
-        seed: Annotated[int, typer.Option(help="Seed of the whole benchmark (>= 0); the same seed gives the same files.")] = 0,
+        seed: Annotated[int, typer.Option(min=0, help="Seed of the whole benchmark (>= 0); the same seed gives the same files.")] = 0,
         workers: Annotated[int, typer.Option(min=1, help="Worker processes (scenes are generated in parallel).")] = 2,
     ) -> None:
         """Generate the built-in benchmark on procedural houses into OUT."""
@@ -116,8 +116,6 @@ def register(app: typer.Typer) -> None:
 
         if profile not in PROFILES:
             raise typer.BadParameter(f"unknown profile {profile!r}; choose one of {sorted(PROFILES)}")
-        if seed < 0:
-            raise typer.BadParameter(f"seed must be >= 0, got {seed}")
         with Progress(TextColumn("scenes"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn()) as bar:
             task = bar.add_task("scenes", total=PROFILES[profile].scene_count)
             summary = generate_benchmark(out, profile, seed, workers, progress=lambda done, total: bar.update(task, completed=done))

@@ -16,7 +16,7 @@ def register(app: typer.Typer) -> None:
 
     @scene_app.command("generate")
     def generate(
-        seed: Annotated[int, typer.Option(help="House seed (>= 0); the same seed gives the same house.")],
+        seed: Annotated[int, typer.Option(min=0, help="House seed (>= 0); the same seed gives the same house.")],
         out: Annotated[Path, typer.Option(help="Directory for <name>.glb and its <name>.json sidecar.")],
     ) -> None:
         """Generate a procedural house and write DIR/<name>.glb + DIR/<name>.json."""
@@ -34,7 +34,7 @@ def register(app: typer.Typer) -> None:
         x: float = typer.Option(None, help="Agent x (m); default: the navigable point nearest the scene centre."),
         z: float = typer.Option(None, help="Agent z (m); give x and z together."),
         heading: float = typer.Option(0.0, help="Agent heading in degrees (CCW from -z)."),
-        size: int = typer.Option(128, help="Frame resolution in pixels (RGB and depth)."),
+        size: int = typer.Option(128, min=1, help="Frame resolution in pixels (RGB and depth)."),
     ) -> None:
         """Draw the top-down map (rooms, objects, navigable area) beside the 12 RGB and 12 depth frames."""
         from waypoint_vln.sim.navmesh import SnapError
