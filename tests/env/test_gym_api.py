@@ -125,10 +125,11 @@ def test_render_gives_the_map_picture(open_sim):
 
 @pytest.mark.parametrize("env_id", [WAYPOINT_NAV_ID, LOWLEVEL_NAV_ID, f"waypoint_vln.env:{LOWLEVEL_NAV_ID}"])
 def test_gymnasium_make_builds_a_checked_env(env_id, mini_data):
-    env = gymnasium.make(env_id, data_dir=mini_data, split="val_unseen", render_mode="rgb_array", rgb_size=16, depth_size=16)
+    extra = {"distance_range": (0.25, 4.0)} if env_id == WAYPOINT_NAV_ID else {}
+    env = gymnasium.make(env_id, data_dir=mini_data, split="val_unseen", render_mode="rgb_array", rgb_size=16, depth_size=16, **extra)
     assert env.spec.id == env_id.split(":")[-1]
     assert env.unwrapped.observation_space["instruction"].high.max() > 2  # the split's vocabulary
-    check_env(env.unwrapped)
+    checked_without_warnings(env.unwrapped)
     env.close()
 
 
