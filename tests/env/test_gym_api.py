@@ -74,6 +74,15 @@ def test_spaces_are_exact(open_sim):
     assert build("lowlevel", open_sim).action_space == gymnasium.spaces.Discrete(4)
 
 
+def test_the_env_generator_is_gymnasiums_np_random(open_sim):
+    rng = np.random.default_rng(7)
+    env = build("lowlevel", open_sim, rng=rng)
+    assert env.np_random_seed == -1 and env.np_random is rng  # reading the seed keeps the Generator
+    env.reset(seed=5)
+    assert env.np_random_seed == 5
+    assert build("lowlevel", open_sim).np_random_seed == 0
+
+
 def test_a_token_outside_the_vocabulary_is_refused(open_sim):
     with pytest.raises(ValueError, match="episode 0: instruction_tokens holds id 11"):
         build("lowlevel", open_sim, vocab_size=11)

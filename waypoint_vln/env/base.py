@@ -156,6 +156,7 @@ class NavEnvBase(gymnasium.Env):
         self._sim_config = sim_config
         self._sim_factory = sim_factory
         self._np_random = rng if rng is not None else seeding.rng(0)
+        self._np_random_seed = -1 if rng is not None else 0  # gymnasium's -1: a Generator given, seed unknown
         self.render_mode = render_mode
         self.vocab_size = _checked_vocab_size(self.episodes, vocab_size)
         self._order: list[int] = []
