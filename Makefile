@@ -34,7 +34,7 @@ demo: $(STAMP)
 	rm -rf $(DEMO_DIR)
 	$(CLI) data generate --profile tiny --out $(DEMO_DIR)/data
 	$(CLI) scene show $(DEMO_DIR)/data/scenes/procgen/$$(ls $(DEMO_DIR)/data/scenes/procgen | head -n 1)/$$(ls $(DEMO_DIR)/data/scenes/procgen | head -n 1).glb --out $(DEMO_DIR)/house.png
-	$(CLI) train --config configs/demo.yaml --set data_dir=$(DEMO_DIR)/data --set out_dir=$(DEMO_DIR)/train
+	$(CLI) train --config demo --set data_dir=$(DEMO_DIR)/data --set out_dir=$(DEMO_DIR)/train
 	$(CLI) eval --agent oracle-cn --data $(DEMO_DIR)/data --split val_unseen --workers 2 --out $(DEMO_DIR)/eval/oracle-cn
 	$(CLI) eval --checkpoint $(DEMO_DIR)/train/best.pt --navigator cn --data $(DEMO_DIR)/data --split val_unseen --workers 2 --out $(DEMO_DIR)/eval/wpn-dc --report
 	$(CLI) eval --compare $(DEMO_DIR)/eval/oracle-cn $(DEMO_DIR)/eval/wpn-dc

@@ -26,7 +26,7 @@ from waypoint_vln import seeding
 from waypoint_vln.env.map_view import top_down_picture
 from waypoint_vln.env.records import Trajectory
 from waypoint_vln.env.spaces import observation_space
-from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES
+from waypoint_vln.geometry import FRAME_SIZE, FRAME_SPACING_RAD, NUM_FRAMES
 from waypoint_vln.task import SUCCESS_DISTANCE
 
 if TYPE_CHECKING:
@@ -66,11 +66,12 @@ class EnvConfig:
     """Slack reward per 0.25 m of predicted waypoint distance, and per STOP / low-level action."""
     slack_distance_unit: float = 0.25
     """Distance (metres) that costs one `slack_reward`."""
-    rgb_size: int = 48
-    """Side of each square RGB frame (pixels; 48 = the models' CPU default, paper: 224). Simulators
-    the env builds use it; one from `sim_factory` must render at this size."""
-    depth_size: int = 48
-    """Side of each square depth frame (pixels; 48 = the models' CPU default, paper: 256)."""
+    rgb_size: int = FRAME_SIZE
+    """Side of each square RGB frame (pixels; default `geometry.FRAME_SIZE`, 48): the model's size
+    (a training run derives it from `model.rgb_size`). Simulators the env builds use it; one from
+    `sim_factory` must render at this size."""
+    depth_size: int = FRAME_SIZE
+    """Side of each square depth frame (pixels; default 48): the model's (`model.depth_size`)."""
     render: bool = True
     """Render the panorama every reset / step. False (blind agents: oracles, baselines) leaves
     `rgb` and `depth` out of the observations and never builds a renderer."""

@@ -36,7 +36,7 @@ from torch import Tensor, nn
 from torch.nn import functional as F
 
 from waypoint_vln.fileio import DataFileError
-from waypoint_vln.geometry import NUM_FRAMES
+from waypoint_vln.geometry import FRAME_SIZE, NUM_FRAMES
 from waypoint_vln.models.attention import Attention
 from waypoint_vln.models.checkpoint import Checkpoint
 from waypoint_vln.models.distributions import WaypointActionBatch, WaypointDistribution
@@ -76,10 +76,11 @@ class ModelConfig:
     encoder: str = "compact"
     """`compact` (small trainable CNN pair, the CPU default) or `resnet` (ImageNet ResNet-18 for
     RGB and the DD-PPO ResNet-50 for depth, as in the paper)."""
-    rgb_size: int = 48
-    """Side (pixels) of the square RGB frames the model expects (paper: 224)."""
-    depth_size: int = 48
-    """Side (pixels) of the square depth frames the model expects (paper: 256)."""
+    rgb_size: int = FRAME_SIZE
+    """Side (pixels) of the square RGB frames the model expects (default `geometry.FRAME_SIZE`, 48;
+    paper: 224). The one declaration of a run's RGB size: the env renders at it."""
+    depth_size: int = FRAME_SIZE
+    """Side (pixels) of the square depth frames the model expects (default 48; paper: 256)."""
     compact_channels: list[int] = field(default_factory=lambda: [16, 32])
     """Output channels of the compact encoder's conv layers: the first is the patchify conv,
     each further one a 3x3 stride-2 conv (48 px -> 12 x 12 -> 6 x 6 maps by default)."""

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from waypoint_vln.fileio import DataFileError
+from waypoint_vln.geometry import FRAME_SIZE
 from waypoint_vln.sim import agent as motion
 from waypoint_vln.sim.agent import AgentState
 from waypoint_vln.sim.geodesic import GeodesicOracle
@@ -22,12 +23,13 @@ from waypoint_vln.sim.navmesh import GRID_FORMAT_VERSION, SnapError, WalkableGri
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Simulator settings (one per simulator; VLN-CE defaults except the CPU-sized images)."""
+    """Simulator settings (one per simulator; VLN-CE defaults except the CPU-sized images). An env
+    builds its simulators with its own frame sizes and sliding."""
 
-    rgb_size: int = 64
-    """Side of each square RGB frame, pixels (paper scale: 224)."""
-    depth_size: int = 64
-    """Side of each square depth frame, pixels (paper scale: 256)."""
+    rgb_size: int = FRAME_SIZE
+    """Side of each square RGB frame, pixels (default `geometry.FRAME_SIZE`, 48; paper scale: 224)."""
+    depth_size: int = FRAME_SIZE
+    """Side of each square depth frame, pixels (default 48; paper scale: 256)."""
     cell: float = 0.05
     """Walkable-grid cell size, metres."""
     agent_radius: float = 0.1

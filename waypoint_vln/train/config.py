@@ -1,14 +1,18 @@
 """Training configs: the trainer, imitation learning and PPO dataclasses, and the experiment that
 composes them with the simulator, env and model configs (two levels deep: `ppo.clip`, `model.offset`).
 
-Load with `waypoint_vln.config.load_config(ExperimentConfig, "configs/wpn-dc.yaml", ["ppo.lr=1e-4"])`.
+Shipped configs live in the package (`waypoint_vln/configs/`, also `configs/` in a clone): a base
+per family (`base-ppo.yaml`, `base-il.yaml`) and one small overlay per variant or recipe. Load one
+by name or path with `load_experiment("wpn-dc", ["ppo.lr=1e-4"])`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import ClassVar
 
-from waypoint_vln.config import ConfigError
+from waypoint_vln.config import ConfigError, load_config
 from waypoint_vln.env.base import EnvConfig
 from waypoint_vln.models.wpn import ModelConfig
 from waypoint_vln.sim.simulator import SimConfig
@@ -151,7 +155,7 @@ class ILConfig:
 
 @dataclass(frozen=True)
 class ExperimentConfig:
-    """One training run: `configs/<name>.yaml` holds one of these (flat, two levels deep)."""
+    """One training run: a shipped `configs/<name>.yaml` (or any YAML file) holds one of these (two levels deep)."""
 
     name: str = "experiment"
     """Run name (TensorBoard and report labels)."""
@@ -162,12 +166,24 @@ class ExperimentConfig:
     seed: int = 0
     """Root of the seed tree (`waypoint_vln.seeding`): envs, sampling, shuffling, init."""
     sim: SimConfig = field(default_factory=SimConfig)
-    env: EnvConfig = field(default_factory=lambda: EnvConfig(rgb_size=48, depth_size=48))
-    """Training env (sliding off, as VLN-CE trains); frame sizes must equal the model's."""
+    """Simulator settings; its frame sizes and sliding follow the env (`DERIVED_KEYS`)."""
+    env: EnvConfig = field(default_factory=EnvConfig)
+    """Training env (sliding off, as VLN-CE trains); its frame sizes follow the model's (`DERIVED_KEYS`)."""
     model: ModelConfig = field(default_factory=ModelConfig)
+    """The policy; `model.rgb_size` / `model.depth_size` are the run's one declaration of the frame sizes."""
     train: TrainConfig = field(default_factory=TrainConfig)
     il: ILConfig = field(default_factory=ILConfig)
     ppo: PPOConfig = field(default_factory=PPOConfig)
+
+    DERIVED_KEYS: ClassVar[dict[str, str]] = {
+        "env.rgb_size": "model.rgb_size",
+        "env.depth_size": "model.depth_size",
+        "sim.rgb_size": "model.rgb_size",
+        "sim.depth_size": "model.depth_size",
+        "sim.allow_sliding": "env.allow_sliding",
+    }
+    """Keys that `load_config` sets from their source: a file may leave them out or repeat the same
+    value; a different value is refused."""
 
     def validate(self) -> None:
         if self.seed < 0:
@@ -190,3 +206,31 @@ class ExperimentConfig:
                 f"ppo.num_mini_batches={self.ppo.num_mini_batches} > train.num_envs={self.train.num_envs}: "
                 f"recurrent mini-batches split the envs; lower one or raise the other"
             )
+
+
+SHIPPED_CONFIGS_DIR = Path(__file__).resolve().parents[1] / "configs"
+"""The experiment configs installed with the package (`waypoint_vln/configs/*.yaml`)."""
+
+
+def shipped_configs() -> list[str]:
+    """Names of the shipped experiment configs (`train --config NAME`), sorted."""
+    return sorted(p.stem for p in SHIPPED_CONFIGS_DIR.glob("*.yaml"))
+
+
+def config_path(name_or_path: str | Path) -> Path:
+    """The YAML file of `name_or_path`: that file when it exists, else the shipped config of that
+    name (`wpn-dc` or `wpn-dc.yaml`); ConfigError listing the shipped names otherwise."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    if path.parent == Path(".") and path.suffix in ("", ".yaml"):
+        shipped = SHIPPED_CONFIGS_DIR / f"{path.name.removesuffix('.yaml')}.yaml"
+        if shipped.is_file():
+            return shipped
+    raise ConfigError(f"{name_or_path}: no such config file and no shipped config of that name; "
+                      f"shipped: {', '.join(shipped_configs())}")
+
+
+def load_experiment(name_or_path: str | Path, overrides: list[str] | None = None) -> ExperimentConfig:
+    """The validated experiment of a config file or shipped name (`config_path`) plus `key=value` overrides."""
+    return load_config(ExperimentConfig, config_path(name_or_path), overrides)

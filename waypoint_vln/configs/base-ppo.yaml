@@ -1,23 +1,20 @@
-# WPN C/C (paper Table 1; distance continuous, offset continuous) trained from scratch with DD-PPO and the
-# paper's hyperparameters (DESIGN.md section 1): 4 envs per rank, rollout 16, sync fraction 0.6,
-# 2 epochs x 4 mini-batches, Adam 2e-4 (eps 1e-5), clip 0.2, GAE 0.99 / 0.95, normalised advantages,
-# c_v 0.5, c_r 0.1146, c_e 0.1 (c_p 1.5, c_o 1.0, c_d 1.0), max grad norm 0.2.
+# Base of the six paper variants (wpn-cc, wpn-dc, wpn-dd, wpn-d-, hpn-c, hpn--): DD-PPO from scratch
+# with the hyperparameters of Krantz et al., "Waypoint Models for Instruction-guided Navigation in
+# Continuous Environments" (ICCV 2021; the paper-to-code map is in docs/design.md): 4 envs per rank,
+# rollout 16, sync fraction 0.6, 2 epochs x 4 mini-batches, Adam 2e-4 (eps 1e-5), clip 0.2,
+# GAE 0.99 / 0.95, normalised advantages, c_v 0.5, c_r 0.1146, c_e 0.1 (c_p 1.5, c_o 1.0, c_d 1.0),
+# max grad norm 0.2.
 # Paper scale: ResNet-18 RGB at 224 px and the DD-PPO ResNet-50 depth at 256 px, both frozen; point
-# model.rgb_weights / model.depth_weights at the torchvision / habitat DD-PPO weight files.
-# Launch: torchrun --nproc_per_node=<GPUs> --no-python waypoint-vln train --config configs/wpn-cc.yaml
+# model.rgb_weights / model.depth_weights at the torchvision / habitat DD-PPO weight files. The frame
+# sizes are declared once, under model (the env and the simulator render at them).
 # The paper ran about 200M steps on 64 GPUs (12,200 updates x 64 ranks x 4 envs x 16 steps).
-name: wpn-cc
+# Each variant is an overlay (`base: base-ppo.yaml`) that sets its name, out_dir and action space.
 data_dir: data/standard
-out_dir: runs/wpn-cc
 seed: 0
 env:
   navigator: cn
   allow_sliding: false
-  rgb_size: 224
-  depth_size: 256
 model:
-  distance: continuous
-  offset: continuous
   encoder: resnet
   rgb_size: 224
   depth_size: 256

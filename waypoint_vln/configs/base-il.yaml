@@ -1,19 +1,14 @@
-# HPN -/C by imitation learning (DAgger from the waypoint expert) at CPU scale: compact
-# trainable encoders, 48 px frames. The recipe behind the IL results in docs/training.md.
-# Run: waypoint-vln train --config configs/il-hpn-c.yaml  (then: waypoint-vln eval --checkpoint
-# runs/il-hpn-c/best.pt --navigator cn --data data/standard --split val_unseen)
-name: il-hpn-c
+# Base of the imitation-learning recipes (il-wpn-dc, il-hpn-c, demo): DAgger from the waypoint
+# expert at CPU scale, compact trainable encoders, 48 px frames (declared once, under model), on
+# data/standard: 4 rounds of 2000 episodes, 2 epochs each. The recipe behind the IL results in
+# docs/training.md. Each recipe is an overlay (`base: base-il.yaml`) that sets its name, out_dir
+# and action space.
 data_dir: data/standard
-out_dir: runs/il-hpn-c
 seed: 0
 env:
   navigator: cn
   allow_sliding: false
-  rgb_size: 48
-  depth_size: 48
 model:
-  distance: none
-  offset: continuous
   encoder: compact
   rgb_size: 48
   depth_size: 48
