@@ -52,7 +52,7 @@ class Checkpoint:
     """Root of the run's seed tree."""
     benchmark: dict[str, Any] = field(default_factory=dict)
     """Identity of the training data: `data_dir`, `split`, `episodes` and, when the data directory
-    has a `benchmark.json`, its `profile` and `seed`."""
+    has a `benchmark.json` (a generated benchmark), its `profile` (dict) and `seed`."""
     counters: dict[str, int] = field(default_factory=dict)
     """Training progress, e.g. `epochs`, `gradient_steps`, `samples` (IL); `update`, `env_steps`,
     `world_size` (PPO)."""
