@@ -35,6 +35,9 @@ from waypoint_vln.data.episodes import Episode, Goal, GroundTruth, Instruction, 
 from waypoint_vln.data.instructions import check_vocabulary, generate_instructions, resample_path
 from waypoint_vln.data.vocab import r2r_vocab
 from waypoint_vln.fileio import write_json
+from waypoint_vln.sim.agent import AgentState, heading_to_quaternion, move_forward
+from waypoint_vln.sim.procgen import generate_house
+from waypoint_vln.sim.simulator import Simulator
 from waypoint_vln.task import SUCCESS_DISTANCE
 
 SPLITS = ("train", "val_seen", "val_unseen", "test")
@@ -201,8 +204,6 @@ def follow_path(grid, field: np.ndarray, start: np.ndarray, heading: float,
     the lowest field value (+ TURN_PENALTY per turn), turn there the short way, step; STOP within
     FOLLOWER_STOP_RADIUS (horizontal) of the goal. Returns (locations at the start and after
     every forward step, actions), or None when it does not arrive within MAX_FOLLOWER_STEPS."""
-    from waypoint_vln.sim.agent import AgentState, move_forward
-
     turns = np.arange(24)
     turn_count = np.minimum(turns, 24 - turns)
     fractions = np.array([0.5, 1.0])[:, None, None]
@@ -288,9 +289,6 @@ def generate_scene(out_dir: str, seed: int, k: int, counts: dict[str, int]) -> t
 
     A scene that yields fewer paths than asked within TRIES_PER_PATH attempts per path returns
     what it found; `generate_benchmark` reports the shortfall."""
-    from waypoint_vln.sim.procgen import generate_house
-    from waypoint_vln.sim.simulator import Simulator
-
     scene = generate_house(house_seed(seed, k))
     missing = check_vocabulary(scene)
     if missing:
@@ -330,8 +328,6 @@ def _generate_scene_star(args) -> tuple[int, str, dict[str, list[PathRecord]]]:
 
 def _episodes(split: str, scene_paths: list[tuple[str, list[PathRecord]]], next_trajectory: int,
               with_goals: bool) -> tuple[list[Episode], dict[str, GroundTruth], int]:
-    from waypoint_vln.sim.agent import heading_to_quaternion
-
     vocab = r2r_vocab()
     episodes: list[Episode] = []
     ground_truth: dict[str, GroundTruth] = {}

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from waypoint_vln.data.vocab import Vocab, r2r_vocab
+from waypoint_vln.data.vocab import Vocab, r2r_vocab, tokenize
 from waypoint_vln.geometry import wrap_angle
 from waypoint_vln.task import SUCCESS_DISTANCE
 
@@ -442,8 +442,6 @@ def generate_instructions(scene, path: np.ndarray, start_heading: float, rng: np
 def template_words() -> set[str]:
     """Every word the templates and synonyms can produce (besides the scene's room types,
     object categories and colours)."""
-    from waypoint_vln.data.vocab import tokenize
-
     words: set[str] = set()
     fill = {"room": "", "thing": "", "side": "left", "dir": "left"}
     for group in (*_TEMPLATES.values(), *ROOM_SYNONYMS.values(), *OBJECT_SYNONYMS.values(),
@@ -457,8 +455,6 @@ def template_words() -> set[str]:
 def check_vocabulary(scene, vocab: Vocab | None = None) -> list[str]:
     """Words of the templates and of the scene's room types, categories and colours that the
     vocabulary (default: R2R) lacks; the generator must only use scenes where this is empty."""
-    from waypoint_vln.data.vocab import tokenize
-
     vocab = vocab or r2r_vocab()
     words = set(template_words())
     for room in scene.rooms:

@@ -19,6 +19,7 @@ import numpy as np
 from waypoint_vln.data.episodes import EpisodeFormatError, Split, scene_file, split_paths
 from waypoint_vln.sim.geodesic import MAX_SNAP_DISTANCE
 from waypoint_vln.sim.navmesh import SnapError, WalkableGrid
+from waypoint_vln.sim.simulator import Simulator
 
 if TYPE_CHECKING:
     from waypoint_vln.data.episodes import Episode
@@ -75,8 +76,6 @@ class ScenePlacement:
 
     def grid(self, scene_id: str) -> WalkableGrid:
         if scene_id not in self._grids:
-            from waypoint_vln.sim.simulator import Simulator
-
             path = scene_file(self.scenes_dir, scene_id)
             if not path.is_file():
                 raise FileNotFoundError(f"scene file {path} not found")

@@ -33,9 +33,13 @@ from typing import Any
 import numpy as np
 
 from waypoint_vln.agents.base import needs_observations
+from waypoint_vln.agents.baselines import ForwardOnlyAgent, RandomWaypointAgent
+from waypoint_vln.agents.oracle import OracleLowLevelAgent, OracleWaypointAgent
 from waypoint_vln.agents.runner import AgentActor, run_episodes
 from waypoint_vln.data.placement import unrunnable_episodes
 from waypoint_vln.env.base import EVAL_ALLOW_SLIDING, EnvConfig
+from waypoint_vln.env.lowlevel_env import LowLevelNavEnv
+from waypoint_vln.env.waypoint_env import WaypointNavEnv
 from waypoint_vln.eval.metrics import DTW_METHODS, episode_metrics, path_length
 from waypoint_vln.eval.motion_model import MotionModel, execution_time
 from waypoint_vln.eval.run_dir import RUN_FILE, EpisodeLog, claim_run_dir, run_identity
@@ -102,41 +106,17 @@ class EvalConfig:
 # ---------------------------------------------------------------- built-in agents
 
 
-def _oracle_waypoint(navigator: str):
-    from waypoint_vln.agents.oracle import OracleWaypointAgent
-
-    return OracleWaypointAgent(navigator)
-
-
-def _oracle_lowlevel():
-    from waypoint_vln.agents.oracle import OracleLowLevelAgent
-
-    return OracleLowLevelAgent()
-
-
-def _random(seed: int):
-    from waypoint_vln.agents.baselines import RandomWaypointAgent
-
-    return RandomWaypointAgent(seed=seed)
-
-
-def _forward():
-    from waypoint_vln.agents.baselines import ForwardOnlyAgent
-
-    return ForwardOnlyAgent()
-
-
 BUILTIN_AGENTS = ("oracle-cn", "oracle-dn", "oracle-lowlevel", "random", "forward")
 
 
 def builtin_agent(name: str, seed: int = 0) -> tuple[Callable[[], Any], str]:
     """(picklable agent factory, navigator) of a built-in agent name (see BUILTIN_AGENTS)."""
     table = {
-        "oracle-cn": (functools.partial(_oracle_waypoint, "cn"), "cn"),
-        "oracle-dn": (functools.partial(_oracle_waypoint, "dn"), "dn"),
-        "oracle-lowlevel": (_oracle_lowlevel, "cn"),
-        "random": (functools.partial(_random, seed), "cn"),
-        "forward": (_forward, "cn"),
+        "oracle-cn": (functools.partial(OracleWaypointAgent, "cn"), "cn"),
+        "oracle-dn": (functools.partial(OracleWaypointAgent, "dn"), "dn"),
+        "oracle-lowlevel": (OracleLowLevelAgent, "cn"),
+        "random": (functools.partial(RandomWaypointAgent, seed=seed), "cn"),
+        "forward": (ForwardOnlyAgent, "cn"),
     }
     if name not in table:
         raise ValueError(f"unknown agent {name!r}: expected one of {', '.join(BUILTIN_AGENTS)}")
@@ -165,9 +145,9 @@ class _EpisodeRunner:
             render=needs_observations(self.agent),
         )
         if self.agent.action_space == "waypoint":
-            from waypoint_vln.env.waypoint_env import WaypointNavEnv as env_class
+            env_class = WaypointNavEnv
         elif self.agent.action_space == "lowlevel":
-            from waypoint_vln.env.lowlevel_env import LowLevelNavEnv as env_class
+            env_class = LowLevelNavEnv
         else:
             raise ValueError(f"agent {type(self.agent).__name__}: action_space must be 'waypoint' or 'lowlevel', got {self.agent.action_space!r}")
         self.env = env_class(env_config, episodes, scenes_dir=scenes_dir)

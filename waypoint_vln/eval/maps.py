@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from waypoint_vln.fileio import atomic_write_bytes
+from waypoint_vln.sim.maps import draw_pose
 from waypoint_vln.task import SUCCESS_DISTANCE
 
 MAX_ARROWS = 40
@@ -42,8 +43,6 @@ def draw_episode_map(grid, record: dict, reference_path, goal, out_path: str | P
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
-
-    from waypoint_vln.sim.maps import draw_pose
 
     positions = np.asarray(record["positions"], dtype=np.float64).reshape(-1, 3)
     headings = np.asarray(record["headings"], dtype=np.float64)

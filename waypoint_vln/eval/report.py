@@ -7,9 +7,11 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
+from waypoint_vln.data.episodes import load_split
 from waypoint_vln.eval.evaluator import METRICS, read_records
 from waypoint_vln.eval.maps import draw_episode_map
 from waypoint_vln.fileio import atomic_write_text, read_json
+from waypoint_vln.sim.simulator import Simulator
 
 MAX_MAPS = 200
 """Maps drawn per report (the first episodes of the run); later episodes get a section without one."""
@@ -49,9 +51,6 @@ def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, max
     progress: show a rich progress bar while the maps are drawn.
     """
     from rich.progress import track
-
-    from waypoint_vln.data.episodes import load_split
-    from waypoint_vln.sim.simulator import Simulator
 
     run_dir = Path(run_dir)
     records = read_records(run_dir)

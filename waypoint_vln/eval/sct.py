@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import io
 import json
 import math
 from pathlib import Path
@@ -32,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from waypoint_vln.eval.motion_model import MotionModel
-from waypoint_vln.fileio import DataFileError, read_json, write_json
+from waypoint_vln.fileio import DataFileError, atomic_write_bytes, read_json, write_json
 from waypoint_vln.task import SUCCESS_DISTANCE
 
 
@@ -419,14 +420,10 @@ def minimal_time(sim, episode, model: MotionModel, config: RRTStarConfig = RRTSt
 
 def plot_convergence(curves: dict[str, np.ndarray], out_path: str | Path) -> Path:
     """Line plot of best T (s) against RRT* iterations, one line per episode (PNG, atomic)."""
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from waypoint_vln.fileio import atomic_write_bytes
 
     fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
     for name, curve in curves.items():
