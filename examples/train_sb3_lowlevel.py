@@ -46,7 +46,7 @@ def main() -> None:
     model = PPO("MultiInputPolicy", env, n_steps=256, batch_size=64, seed=args.seed, device="cpu", verbose=1)
     model.learn(total_timesteps=args.timesteps)
     model.save(args.out)
-    print(f"saved {args.out} after {model.num_timesteps} steps")  # noqa: T201
+    print(f"saved {args.out} after {model.num_timesteps} steps")
 
 
 if __name__ == "__main__":
