@@ -11,11 +11,16 @@ configs is one base plus small per-variant overlays (docs/training.md).
 Derived keys: a config class may declare `DERIVED_KEYS = {"env.rgb_size": "model.rgb_size"}`
 (a `ClassVar`): each derived key takes its source's final value. A file or override may state a
 derived key only with that same value; any other value is refused (one home per fact).
+
+Numbers: every int and float key (list elements included) must be finite and >= 0 (counts,
+sizes, rates, weights), except the keys a config class lists in `SIGNED_KEYS` (a `ClassVar` set
+of dotted keys, e.g. a negative reward), which only need to be finite.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -105,11 +110,33 @@ def load_config(cls: type[T], path: str | Path | None = None, overrides: list[st
                 raise ConfigError(f"{where}: {key}={stated} but {source}={value}: {key} follows {source}; "
                                   f"state it once, as {source}")
         merged = OmegaConf.merge(merged, _nested(key, value))
-    obj = OmegaConf.to_object(merged)
+    try:
+        obj = OmegaConf.to_object(merged)
+    except ValueError as e:   # a config class's own __post_init__ check
+        raise ConfigError(str(e)) from e
+    check_numbers(obj, getattr(cls, "SIGNED_KEYS", frozenset()))
     validate = getattr(obj, "validate", None)
     if callable(validate):
         validate()
     return obj  # type: ignore[return-value]
+
+
+def check_numbers(cfg: Any, signed_keys=frozenset(), prefix: str = "") -> None:
+    """ConfigError naming the first number key of the config dataclass `cfg` (nested ones
+    included, list elements too) that is not finite, or negative without being in `signed_keys`
+    (dotted keys): counts, sizes, rates and weights are never negative."""
+    for f in dataclasses.fields(cfg):
+        key, value = f"{prefix}{f.name}", getattr(cfg, f.name)
+        if dataclasses.is_dataclass(value):
+            check_numbers(value, signed_keys, key + ".")
+            continue
+        for number in value if isinstance(value, list | tuple) else [value]:
+            if isinstance(number, bool) or not isinstance(number, int | float):
+                continue
+            if not math.isfinite(number):
+                raise ConfigError(f"{key}={value!r}: must be a finite number")
+            if number < 0 and key not in signed_keys:
+                raise ConfigError(f"{key}={value!r}: must be >= 0")
 
 
 def to_dict(cfg: Any) -> dict:

@@ -7,6 +7,8 @@
 
 from __future__ import annotations
 
+import signal
+import threading
 from typing import Annotated
 
 import typer
@@ -23,24 +25,67 @@ def register(app: typer.Typer) -> None:
         progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     ) -> None:
         """Train a waypoint agent (IL or DD-PPO) and keep the best checkpoint by val_unseen SPL."""
-        from rich.console import Console
+        with _stop_on_sigterm() as stopped:
+            try:
+                best = _train(config, overrides or [], resume, progress)
+            except StopTraining:
+                stopped.report()
+                raise typer.Exit(0) from None
+        typer.echo(f"checkpoint: {best}", err=True)
 
-        from waypoint_vln.config import ConfigError
-        from waypoint_vln.fileio import DataFileError
-        from waypoint_vln.train.config import load_experiment
 
-        console = Console(stderr=True)
-        try:
-            cfg = load_experiment(config, overrides or [])
-            if cfg.train.algorithm == "il":
-                from waypoint_vln.train.il import train_il
+def _train(config: str, overrides: list[str], resume: bool, progress: bool):
+    """Load and check the experiment and its data, then run its trainer; returns the best checkpoint."""
+    from waypoint_vln.train.config import load_experiment
 
-                best = train_il(cfg, progress=progress, resume=resume)
-            else:
-                from waypoint_vln.train.ddppo import train_ppo
+    cfg = load_experiment(config, overrides)
+    check_runnable(cfg)
+    if cfg.train.algorithm == "il":
+        from waypoint_vln.train.il import train_il
 
-                best = train_ppo(cfg, progress=progress, resume=resume)
-        except (ConfigError, DataFileError, FileNotFoundError, FileExistsError) as e:
-            console.print(f"error: {e}", markup=False, highlight=False)
-            raise typer.Exit(2) from e
-        console.print(f"checkpoint: {best}")
+        return train_il(cfg, progress=progress, resume=resume)
+    from waypoint_vln.train.ddppo import train_ppo
+
+    return train_ppo(cfg, progress=progress, resume=resume)
+
+
+def check_runnable(cfg) -> None:
+    """Refuse (first problem as an `EpisodeFormatError`) a training or evaluation split with an
+    invalid episode, a missing scene, or an episode that cannot run on its scene (start or goal
+    off the walkable surface, goal unreachable: `data.placement`)."""
+    from waypoint_vln.data.episodes import load_split, raise_first, split_paths
+    from waypoint_vln.data.placement import unrunnable_episodes
+
+    for name in dict.fromkeys((cfg.train.split, cfg.train.eval_split)):
+        raise_first(unrunnable_episodes(load_split(cfg.data_dir, name), cfg.sim), split_paths(cfg.data_dir, name)[0])
+
+
+class StopTraining(BaseException):
+    """SIGTERM outside the trainer's own handling (start-up, final evaluation). A BaseException,
+    like KeyboardInterrupt, so that no `except Exception` on the way swallows it."""
+
+
+class _stop_on_sigterm:
+    """Turns SIGTERM into `StopTraining` from the first line of the command on, so that a stop
+    during start-up (loading, building, spawning workers) ends cleanly with a message instead of
+    status 143. The trainers install their own handler (finish the step, save `latest.pt`) while
+    they train and restore this one afterwards."""
+
+    def __enter__(self) -> _stop_on_sigterm:
+        self.signal_name: str | None = None
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        self.signal_name = signal.Signals(signum).name
+        raise StopTraining(self.signal_name)
+
+    def report(self) -> None:
+        typer.echo(f"train: stopped by {self.signal_name} outside a training step; what the run saved is in its "
+                   "out_dir (continue with --resume if it holds latest.pt, else run the command again)", err=True)
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)

@@ -151,6 +151,8 @@ class ILConfig:
             raise ConfigError("il.batch_episodes, il.iterations and il.epochs_per_iteration must be >= 1")
         if not 0.0 <= self.beta <= 1.0:
             raise ConfigError(f"il.beta={self.beta}: expected a probability in [0, 1]")
+        if not 0.0 <= self.beta_decay <= 1.0:
+            raise ConfigError(f"il.beta_decay={self.beta_decay}: expected a factor in [0, 1] (beta of round k = beta * beta_decay**k)")
 
 
 @dataclass(frozen=True)
@@ -184,6 +186,8 @@ class ExperimentConfig:
     }
     """Keys that `load_config` sets from their source: a file may leave them out or repeat the same
     value; a different value is refused."""
+    SIGNED_KEYS: ClassVar[frozenset[str]] = frozenset({"env.slack_reward"})
+    """Number keys that may be negative (`load_config` refuses any other negative number)."""
 
     def validate(self) -> None:
         if self.seed < 0:
