@@ -14,6 +14,13 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
+from waypoint_vln.data.benchmark import PROFILES, generate_benchmark
+from waypoint_vln.data.episodes import load_split
+from waypoint_vln.data.vocab import glove_matrix, r2r_vocab
+from waypoint_vln.fileio import read_json
+
 WORKERS = 2
 QUICK_STANDARD_SCENES = 4
 REAL_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "R2R_VLNCE_v1-3_preprocessed"
@@ -21,8 +28,6 @@ REAL_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "R2R
 
 def _standard_sample(scenes: int):
     """The first `scenes` training scenes of `standard`, with their share of val_seen paths."""
-    from waypoint_vln.data.benchmark import PROFILES
-
     standard = PROFILES["standard"]
     return replace(standard, name=f"standard[:{scenes}]", train_scenes=scenes, val_unseen_scenes=0, test_scenes=0,
                    val_seen_paths=round(standard.val_seen_paths * scenes / standard.train_scenes))
@@ -33,12 +38,6 @@ def _episodes(summary: dict) -> int:
 
 
 def _real_checks(out: dict) -> None:
-    import numpy as np
-
-    from waypoint_vln.data.episodes import load_split
-    from waypoint_vln.data.vocab import glove_matrix, r2r_vocab
-    from waypoint_vln.fileio import read_json
-
     started = time.perf_counter()
     splits = [load_split(REAL_DIR, s) for s in ("train", "val_seen", "val_unseen", "test")]
     out["real_load_s"] = time.perf_counter() - started
@@ -58,8 +57,6 @@ def _real_checks(out: dict) -> None:
 
 def run(quick: bool = False) -> dict:
     """Generation timings on WORKERS processes (full `standard` unless quick) and real-data checks."""
-    from waypoint_vln.data.benchmark import PROFILES, generate_benchmark
-
     out: dict = {}
     with tempfile.TemporaryDirectory(prefix="wvln-bench-data-") as tmp:
         started = time.perf_counter()

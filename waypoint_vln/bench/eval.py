@@ -9,6 +9,13 @@ from pathlib import Path
 
 import numpy as np
 
+from waypoint_vln.data.benchmark import generate_benchmark
+from waypoint_vln.data.episodes import load_split
+from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate
+from waypoint_vln.eval.motion_model import MotionModel
+from waypoint_vln.eval.sct import RRTStarConfig, plan_episode, plot_convergence
+from waypoint_vln.sim.simulator import Simulator
+
 CONVERGENCE_PLOT = Path("bench_results") / "eval_rrt_convergence.png"
 """Where the RRT* convergence plot (T against iterations, a few episodes) is written."""
 
@@ -16,13 +23,6 @@ CHECKPOINTS = (100, 250, 500, 1000, 1500)
 
 
 def run(quick: bool = False) -> dict:
-    from waypoint_vln.data.benchmark import generate_benchmark
-    from waypoint_vln.data.episodes import load_split
-    from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate
-    from waypoint_vln.eval.motion_model import MotionModel
-    from waypoint_vln.eval.sct import RRTStarConfig, plan_episode, plot_convergence
-    from waypoint_vln.sim.simulator import Simulator
-
     result: dict = {"quick": quick}
     with tempfile.TemporaryDirectory(prefix="bench_eval_") as tmp:
         data = Path(tmp) / "tiny"

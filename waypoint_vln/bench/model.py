@@ -10,8 +10,16 @@ import statistics
 import time
 
 import numpy as np
+import torch
 
+from waypoint_vln.agents.baselines import RandomWaypointAgent
+from waypoint_vln.data.episodes import Episode, Goal, Instruction
+from waypoint_vln.env.waypoint_env import EnvConfig, WaypointNavEnv
 from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES
+from waypoint_vln.models.variants import VARIANTS, paper_variant, variant
+from waypoint_vln.models.wpn import WaypointPolicy
+from waypoint_vln.sim.procgen import generate_house
+from waypoint_vln.sim.simulator import SimConfig, Simulator
 
 THREADS = 2
 NUM_ENVS = 8
@@ -21,7 +29,7 @@ VOCAB_SIZE = 2504
 """R2R's vocabulary size (the embedding matrix is random here: only its shape matters)."""
 
 
-def _observations(torch, num_envs: int, rgb_size: int, depth_size: int, lead: tuple[int, ...] = ()):
+def _observations(num_envs: int, rgb_size: int, depth_size: int, lead: tuple[int, ...] = ()):
     g = torch.Generator().manual_seed(BENCH_SEED)
     shape = (*lead, num_envs)
     tokens = torch.randint(1, VOCAB_SIZE, (*shape, 200), generator=g)
@@ -58,10 +66,10 @@ def _process_ms(fn, reps: int, warmup: int = 1) -> float:
     return 1000.0 * (time.process_time() - start) / reps
 
 
-def _one_thread_cpu_ms(torch, config, reps: int) -> float:
+def _one_thread_cpu_ms(config, reps: int) -> float:
     """Process CPU ms of one rollout step (8 envs) with a single torch thread."""
-    policy = _policy(torch, config)
-    obs = _observations(torch, NUM_ENVS, config.rgb_size, config.depth_size)
+    policy = _policy(config)
+    obs = _observations(NUM_ENVS, config.rgb_size, config.depth_size)
     state, masks = policy.initial_state(NUM_ENVS), torch.ones(NUM_ENVS)
     torch.set_num_threads(1)
     try:
@@ -71,18 +79,16 @@ def _one_thread_cpu_ms(torch, config, reps: int) -> float:
         torch.set_num_threads(THREADS)
 
 
-def _policy(torch, config):
-    from waypoint_vln.models.wpn import WaypointPolicy
-
+def _policy(config):
     torch.manual_seed(BENCH_SEED)
     return WaypointPolicy(config, torch.randn(VOCAB_SIZE, 50)).eval()
 
 
-def _forward_times(torch, config, num_envs: int, reps: int, breakdown: bool = True) -> dict[str, float]:
+def _forward_times(config, num_envs: int, reps: int, breakdown: bool = True) -> dict[str, float]:
     """Median ms of one rollout step for `num_envs` envs: whole forward, and with `breakdown` the
     encoders alone and everything else (cached features)."""
-    policy = _policy(torch, config)
-    obs = _observations(torch, num_envs, config.rgb_size, config.depth_size)
+    policy = _policy(config)
+    obs = _observations(num_envs, config.rgb_size, config.depth_size)
     state, masks = policy.initial_state(num_envs), torch.ones(num_envs)
     with torch.inference_mode():
         out = {"forward_ms": _median_ms(lambda: policy.act(obs, state, masks), reps)}
@@ -93,11 +99,11 @@ def _forward_times(torch, config, num_envs: int, reps: int, breakdown: bool = Tr
     return out
 
 
-def _train_samples_per_s(torch, config, reps: int) -> float:
+def _train_samples_per_s(config, reps: int) -> float:
     """(ROLLOUT_STEPS x NUM_ENVS) samples through forward_sequence + log-prob / entropy / value
     loss + backward + Adam step, per second."""
-    policy = _policy(torch, config).train()
-    obs = _observations(torch, NUM_ENVS, config.rgb_size, config.depth_size, lead=(ROLLOUT_STEPS,))
+    policy = _policy(config).train()
+    obs = _observations(NUM_ENVS, config.rgb_size, config.depth_size, lead=(ROLLOUT_STEPS,))
     masks = torch.ones(ROLLOUT_STEPS, NUM_ENVS)
     optimizer = torch.optim.Adam([p for p in policy.parameters() if p.requires_grad], lr=1e-4)
     with torch.no_grad():
@@ -116,29 +122,19 @@ def _train_samples_per_s(torch, config, reps: int) -> float:
     return ROLLOUT_STEPS * NUM_ENVS / (ms / 1000.0)
 
 
-def _parameter_counts(torch) -> dict[str, int]:
-    from waypoint_vln.models.variants import VARIANTS, paper_variant, variant
-
+def _parameter_counts() -> dict[str, int]:
     out: dict[str, int] = {}
     for name in VARIANTS:
         for prefix, config in (("params", variant(name)), ("paper_params", paper_variant(name))):
-            policy = _policy(torch, config)
+            policy = _policy(config)
             out[f"{prefix}_{name}"] = sum(p.numel() for p in policy.parameters())
             out[f"{prefix}_trainable_{name}"] = sum(p.numel() for p in policy.parameters() if p.requires_grad)
     return out
 
 
-def _env_steps_per_s(size: int, steps: int) -> float | None:
+def _env_steps_per_s(size: int, steps: int) -> float:
     """Random waypoint actions in `WaypointNavEnv` (continuous navigator) on a procedural house at
-    `size` x `size` px; None when the env layer is not importable."""
-    try:
-        from waypoint_vln.agents.baselines import RandomWaypointAgent
-        from waypoint_vln.data.episodes import Episode, Goal, Instruction
-        from waypoint_vln.env.waypoint_env import EnvConfig, WaypointNavEnv
-        from waypoint_vln.sim.procgen import generate_house
-        from waypoint_vln.sim.simulator import SimConfig, Simulator
-    except ImportError:
-        return None
+    `size` x `size` px."""
     sim = Simulator(generate_house(BENCH_SEED), SimConfig(rgb_size=size, depth_size=size))
     rng = np.random.default_rng(BENCH_SEED)
     episodes = []
@@ -164,17 +160,13 @@ def _env_steps_per_s(size: int, steps: int) -> float | None:
 
 def run(quick: bool = False) -> dict:
     """Flat dict of the model benchmark fields (docs/models.md defines each)."""
-    import torch
-
-    from waypoint_vln.models.variants import paper_variant, variant
-
     torch.set_num_threads(THREADS)
     cpu = variant("wpn-cc")
     reps = 5 if quick else 30
-    cpu_times = _forward_times(torch, cpu, NUM_ENVS, reps)
-    hpn_times = _forward_times(torch, variant("hpn--"), NUM_ENVS, reps, breakdown=False)
+    cpu_times = _forward_times(cpu, NUM_ENVS, reps)
+    hpn_times = _forward_times(variant("hpn--"), NUM_ENVS, reps, breakdown=False)
     paper_envs = 1 if quick else NUM_ENVS
-    paper_times = _forward_times(torch, paper_variant("wpn-cc"), paper_envs, 1 if quick else 2, breakdown=False)
+    paper_times = _forward_times(paper_variant("wpn-cc"), paper_envs, 1 if quick else 2, breakdown=False)
     result: dict = {
         "cpu_rgb_size": cpu.rgb_size,
         "cpu_depth_size": cpu.depth_size,
@@ -184,19 +176,17 @@ def run(quick: bool = False) -> dict:
         "cpu_encode_ms": cpu_times["encode_ms"],
         "cpu_core_ms": cpu_times["core_ms"],
         "cpu_forward_ms_hpn": hpn_times["forward_ms"],
-        "cpu_forward_cpu_ms_1thread": _one_thread_cpu_ms(torch, cpu, reps),
+        "cpu_forward_cpu_ms_1thread": _one_thread_cpu_ms(cpu, reps),
         "cpu_forward_target_ms": 20.0,
         "cpu_forward_meets_target": cpu_times["forward_ms"] <= 20.0,
         "paper_num_envs": paper_envs,
         "paper_forward_ms": paper_times["forward_ms"],
         "paper_forward_ms_per_env": paper_times["forward_ms"] / paper_envs,
-        "cpu_train_samples_per_s": _train_samples_per_s(torch, cpu, 2 if quick else 5),
+        "cpu_train_samples_per_s": _train_samples_per_s(cpu, 2 if quick else 5),
     }
-    result.update(_parameter_counts(torch))
-    env_rate = _env_steps_per_s(cpu.rgb_size, 50 if quick else 400)
-    if env_rate is not None:
-        result["env_steps_per_s"] = env_rate
-        result["env_steps_target_per_s"] = 150.0
+    result.update(_parameter_counts())
+    result["env_steps_per_s"] = _env_steps_per_s(cpu.rgb_size, 50 if quick else 400)
+    result["env_steps_target_per_s"] = 150.0
     result.update({"torch_threads": THREADS, "cpu_count": os.cpu_count() or 0,
                    "load_avg_1min": os.getloadavg()[0], "quick": bool(quick)})
     return result

@@ -14,6 +14,12 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+import trimesh
+
+from waypoint_vln.sim.geodesic import GeodesicOracle
+from waypoint_vln.sim.navmesh import WalkableGrid
+from waypoint_vln.sim.procgen import generate_house
+from waypoint_vln.sim.render import PanoramaRenderer
 
 BENCH_SEED = 0
 THREADS = 2
@@ -66,10 +72,6 @@ def _time_render_and_raw(renderer, poses) -> tuple[float, float]:
 
 
 def _empty_floor_grid():
-    import trimesh
-
-    from waypoint_vln.sim.navmesh import WalkableGrid
-
     h = FLOOR_SIDE / 2
     floor = trimesh.Trimesh(vertices=[[-h, 0, -h], [h, 0, -h], [h, 0, h], [-h, 0, h]],
                             faces=[[0, 2, 1], [0, 3, 2]], process=False)
@@ -78,8 +80,6 @@ def _empty_floor_grid():
 
 def _time_geodesic(quick: bool, rng: np.random.Generator) -> tuple[float, float]:
     """(milliseconds per distance field with a new goal, cached-field queries per second)."""
-    from waypoint_vln.sim.geodesic import GeodesicOracle
-
     grid = _empty_floor_grid()
     oracle = GeodesicOracle(grid, cache_size=4)
     goals = [grid.sample_navigable_point(rng) for _ in range(3 if quick else 10)]
@@ -100,10 +100,6 @@ def _time_geodesic(quick: bool, rng: np.random.Generator) -> tuple[float, float]
 
 def run(quick: bool = False) -> dict:
     """Flat dict of the sim benchmark fields (see docs/sim.md for definitions and units)."""
-    from waypoint_vln.sim.navmesh import WalkableGrid
-    from waypoint_vln.sim.procgen import generate_house
-    from waypoint_vln.sim.render import PanoramaRenderer
-
     rng = np.random.default_rng(BENCH_SEED)
     scene = generate_house(BENCH_SEED)
     grid = WalkableGrid.from_mesh(scene.mesh)

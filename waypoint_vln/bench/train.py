@@ -15,11 +15,21 @@ import tempfile
 import time
 from pathlib import Path
 
+import torch
+
+from waypoint_vln.config import load_config
+from waypoint_vln.data.benchmark import generate_benchmark
+from waypoint_vln.data.episodes import load_split
+from waypoint_vln.env.vector import SyncVectorEnv
+from waypoint_vln.train.actor_critic import WaypointActorCritic
+from waypoint_vln.train.builders import build_policy, env_factories, make_envs
+from waypoint_vln.train.config import ExperimentConfig
+from waypoint_vln.train.ddppo import PPOTrainer
+from waypoint_vln.train.distributed import DistributedContext
+from waypoint_vln.train.il import ILTrainer, collect_round
+
 
 def _config(data_dir: Path, out_dir: Path, num_envs: int):
-    from waypoint_vln.config import load_config
-    from waypoint_vln.train.config import ExperimentConfig
-
     return load_config(ExperimentConfig, None, [
         f"data_dir={data_dir}", f"out_dir={out_dir}", f"train.num_envs={num_envs}",
         "model.distance=discrete", "model.offset=continuous", "il.mode=teacher_forcing", "il.batch_episodes=8",
@@ -27,11 +37,6 @@ def _config(data_dir: Path, out_dir: Path, num_envs: int):
 
 
 def _il(cfg, episodes: int, steps: int) -> dict:
-    import torch
-
-    from waypoint_vln.train.builders import make_envs
-    from waypoint_vln.train.il import ILTrainer, collect_round
-
     trainer = ILTrainer(cfg, progress=False)
     envs = make_envs(cfg, cfg.train.split, cfg.train.num_envs)
     for env in envs:
@@ -47,15 +52,6 @@ def _il(cfg, episodes: int, steps: int) -> dict:
 
 
 def _ppo(cfg, updates: int) -> dict:
-    import torch
-
-    from waypoint_vln.data.episodes import load_split
-    from waypoint_vln.env.vector import SyncVectorEnv
-    from waypoint_vln.train.actor_critic import WaypointActorCritic
-    from waypoint_vln.train.builders import build_policy, env_factories
-    from waypoint_vln.train.ddppo import PPOTrainer
-    from waypoint_vln.train.distributed import DistributedContext
-
     policy = build_policy(cfg.model, load_split(cfg.data_dir, cfg.train.split, check=False))
     envs = SyncVectorEnv(env_factories(cfg, cfg.train.split, 0, cfg.train.num_envs))
     trainer = PPOTrainer(cfg.ppo, WaypointActorCritic(policy, "cpu", True, torch.Generator().manual_seed(0)),
@@ -82,8 +78,6 @@ cores' worth of threads and torch's own threads oversubscribe them (up to 8x slo
 
 def run(quick: bool = False) -> dict:
     """Generate the tiny benchmark in a temp dir, then time IL and PPO (see the module docstring)."""
-    import torch
-
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(TORCH_THREADS)
     try:
@@ -95,10 +89,6 @@ def run(quick: bool = False) -> dict:
 
 
 def _measure(quick: bool) -> dict:
-    import torch
-
-    from waypoint_vln.data.benchmark import generate_benchmark
-
     with tempfile.TemporaryDirectory(prefix="bench_train_") as tmp:
         data = Path(tmp) / "data"
         generate_benchmark(data, "tiny", seed=0, workers=1)
