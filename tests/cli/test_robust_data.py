@@ -9,6 +9,7 @@ import pytest
 from cli_helpers import assert_clean_error, assert_ok, invoke
 
 from waypoint_vln.data.placement import MAX_FLOOR_OFFSET
+from waypoint_vln.fileio import read_json
 
 SPLIT = "val_unseen"
 ISLAND_GOAL = [5.175, 0.44, -5.575]   # walkable, but cut off from every val_unseen start in tiny
@@ -121,3 +122,19 @@ def test_scene_show_rejects_a_zero_size(tiny_dir, tmp_path):
     scene = next((tiny_dir / "scenes").rglob("*.glb"))
     assert_clean_error(invoke("scene", "show", scene, "--out", tmp_path / "x.png", "--size", "0"), "size")
     assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize("content", [b"garbage", b"", b"glTF\x02\x00\x00\x00"])
+def test_unreadable_scenes_are_reported_per_episode(broken_copy, content):
+    data = broken_copy(lambda raw: None)
+    scene = data / "scenes" / first(read_json(data / SPLIT / f"{SPLIT}.json.gz"))["scene_id"]
+    scene.write_bytes(content)
+    scene.with_suffix(".navgrid.npz").unlink(missing_ok=True)
+    code, lines = check_problems(data)
+    assert code == 1 and any("field 'scene_id': scene cannot be loaded" in line and scene.name in line for line in lines), lines
+    assert_clean_error(invoke("scene", "show", scene, "--out", data / "x.png"), scene.name)
+
+
+def test_check_accepts_a_split_folder(tiny_dir):
+    result = assert_ok(invoke("data", "check", tiny_dir / SPLIT))
+    assert f"{SPLIT}.json.gz: 9 episodes, ok" in result.output

@@ -254,3 +254,36 @@ def test_rrt_tree_walks_stop_on_a_cycle():
         tree.path_to(b)
     with pytest.raises(RuntimeError, match="cycle"):
         tree._shift_subtree(a, 1.0)
+
+
+def test_a_corrupt_scene_skips_its_episodes_and_says_why(broken_copy, tmp_path):
+    data = broken_copy(lambda raw: None)
+    scene = data / "scenes" / read_json(data / SPLIT / f"{SPLIT}.json.gz")["episodes"][0]["scene_id"]
+    scene.write_bytes(b"garbage")
+    scene.with_suffix(".navgrid.npz").unlink()
+    assert_clean_error(invoke(*eval_args(data, tmp_path / "run")), "no episode could be evaluated", "scene cannot be loaded",
+                       scene.name)
+
+
+class _FailsOnEpisode:
+    """The forward-only baseline, failing with a ValueError (bad data) in one episode."""
+
+    def __init__(self, episode_id: int):
+        self.agent, self.episode_id = builtin_agent("forward")[0](), episode_id
+
+    def __getattr__(self, name):
+        return getattr(self.agent, name)
+
+    def reset(self, episode, env):
+        if episode.episode_id == self.episode_id:
+            raise ValueError(f"episode {episode.episode_id}: cannot be played")
+        self.agent.reset(episode, env)
+
+
+def test_an_episode_failing_on_its_data_is_skipped_not_fatal(tiny_dir, tmp_path):
+    split = load_split(tiny_dir, SPLIT)
+    bad = split.episodes[1].episode_id
+    summary = evaluate(lambda: _FailsOnEpisode(bad), split, tmp_path / "run", EvalConfig(compute_sct=False), progress=False)
+    assert summary["num_episodes"] == len(split.episodes) - 1
+    assert summary["skipped"] == {str(bad): f"ValueError: episode {bad}: cannot be played"}
+    assert str(bad) not in records_by_id(tmp_path / "run")

@@ -20,6 +20,8 @@ def split_files(path: Path) -> list[tuple[str, Path]]:
         if not path.name.endswith(SPLIT_SUFFIX) or path.name.endswith("_gt" + SPLIT_SUFFIX):
             raise typer.BadParameter(f"{path}: expected a {{split}}{SPLIT_SUFFIX} file or a data directory")
         return [(path.name[: -len(SPLIT_SUFFIX)], path)]
+    if path.is_dir() and (path / f"{path.name}{SPLIT_SUFFIX}").is_file():   # a split folder
+        return [(path.name, path / f"{path.name}{SPLIT_SUFFIX}")]
     if path.is_dir():
         order = {"train": 0, "val_seen": 1, "val_unseen": 2, "test": 3}
         found = sorted(((d.name, d / f"{d.name}{SPLIT_SUFFIX}") for d in path.iterdir()

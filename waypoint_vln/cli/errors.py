@@ -54,7 +54,8 @@ class OneLineErrors(TyperGroup):
         except typer.TyperException as e:   # usage errors: unknown option, bad value, BadParameter
             if os.environ.get(TRACEBACK_VARIABLE):
                 raise
-            raise fail(e.format_message(), getattr(e, "exit_code", BAD_INPUT_EXIT_CODE)) from None
+            message = e.format_message().removeprefix("Invalid value: ")   # BadParameter without an option
+            raise fail(message, getattr(e, "exit_code", BAD_INPUT_EXIT_CODE)) from None
         except BAD_INPUT as e:
             if os.environ.get(TRACEBACK_VARIABLE):
                 raise

@@ -37,18 +37,12 @@ def register(app: typer.Typer) -> None:
         size: int = typer.Option(128, min=1, help="Frame resolution in pixels (RGB and depth)."),
     ) -> None:
         """Draw the top-down map (rooms, objects, navigable area) beside the 12 RGB and 12 depth frames."""
-        from waypoint_vln.sim.navmesh import SnapError
-        from waypoint_vln.sim.scene import Scene, SceneError
+        from waypoint_vln.sim.scene import Scene
 
         if (x is None) != (z is None):
             raise typer.BadParameter("give both --x and --z, or neither")
-        try:
-            scene = Scene.load(scene_path)
-            picture = write_scene_picture(scene, out, None if x is None else (x, z),
-                                          math.radians(heading), size)
-        except (SceneError, SnapError) as e:
-            typer.echo(f"error: {scene_path}: {e}", err=True)
-            raise typer.Exit(2) from e
+        scene = Scene.load(scene_path)
+        picture = write_scene_picture(scene, out, None if x is None else (x, z), math.radians(heading), size)
         typer.echo(f"wrote {picture}")
 
     app.add_typer(scene_app, name="scene")
