@@ -127,3 +127,17 @@ def test_blind_agents_get_an_env_without_rendering(mini_data, monkeypatch):
     assert runner.env.config.render is False
     record = runner.run(str(split.episodes[0].episode_id))
     assert record["metrics"]["path_length"] > 0
+
+
+def test_the_success_radius_is_one_value_recorded_in_the_summary(oracle_cn_run, mini_data, tmp_path):
+    from waypoint_vln.task import SUCCESS_DISTANCE
+
+    _, _, out = oracle_cn_run
+    assert read_json(out / "summary.json")["success_distance"] == SUCCESS_DISTANCE
+    _, tight = run("oracle-cn", mini_data, tmp_path, max_episodes=3, compute_sct=False, success_distance=0.05)
+    assert read_json(tmp_path / "summary.json")["success_distance"] == tight["success_distance"] == 0.05
+    for r in read_records(tmp_path):
+        m = r["metrics"]
+        assert m["success"] == float(m["distance_to_goal"] < 0.05)
+        assert m["oracle_success"] == float(m["oracle_distance_to_goal"] < 0.05)
+    assert "| success radius | m | 0.05 |" in (tmp_path / "summary.md").read_text()

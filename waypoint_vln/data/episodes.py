@@ -22,6 +22,7 @@ import numpy as np
 
 from waypoint_vln.data.vocab import MAX_INSTRUCTION_TOKENS, Vocab, VocabError
 from waypoint_vln.fileio import DataFileError, read_json, write_json
+from waypoint_vln.geometry import wrap_angle
 from waypoint_vln.task import SUCCESS_DISTANCE
 
 TEST_SPLIT = "test"
@@ -83,7 +84,7 @@ class Episode:
     def start_heading(self) -> float:
         """Heading in radians in (-pi, pi] of `start_rotation` (rotation about +y, CCW positive)."""
         _, y, _, w = self.start_rotation
-        return math.remainder(2.0 * math.atan2(y, w), 2.0 * math.pi)
+        return wrap_angle(2.0 * math.atan2(y, w))
 
     def to_json(self) -> dict:
         """The VLN-CE JSON object (key order of the real files)."""

@@ -254,6 +254,7 @@ def markdown_table(summaries: dict[str, dict]) -> str:
         shown_unit = "%" if unit == "fraction" else unit
         lines.append(f"| {short} | {shown_unit} | " + " | ".join(_format(s.get(key), unit) for s in summaries.values()) + " |")
     lines.append("| episodes | | " + " | ".join(str(s.get("num_episodes", "-")) for s in summaries.values()) + " |")
+    lines.append("| success radius | m | " + " | ".join(_format(s.get("success_distance"), "m") for s in summaries.values()) + " |")
     if any(s.get("num_skipped") for s in summaries.values()):
         lines.append("| skipped episodes | | " + " | ".join(str(s.get("num_skipped", "-")) for s in summaries.values()) + " |")
     return "\n".join(lines) + "\n"

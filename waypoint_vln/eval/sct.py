@@ -34,6 +34,7 @@ import numpy as np
 
 from waypoint_vln.eval.motion_model import MotionModel
 from waypoint_vln.fileio import DataFileError, atomic_write_bytes, read_json, write_json
+from waypoint_vln.geometry import wrap_angle
 from waypoint_vln.task import SUCCESS_DISTANCE
 
 
@@ -78,8 +79,7 @@ def heading_of(dx: np.ndarray, dz: np.ndarray) -> np.ndarray:
 
 def turn_degrees(from_heading: np.ndarray, to_heading: np.ndarray) -> np.ndarray:
     """Smallest signed turn in degrees (CCW positive) from one heading to another, in (-180, 180]."""
-    delta = (np.asarray(to_heading) - np.asarray(from_heading) + np.pi) % (2 * np.pi) - np.pi
-    return np.degrees(delta)
+    return np.degrees(wrap_angle(np.asarray(to_heading) - np.asarray(from_heading)))
 
 
 class CollisionMap:

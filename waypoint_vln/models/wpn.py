@@ -36,7 +36,7 @@ from torch import Tensor, nn
 from torch.nn import functional as F
 
 from waypoint_vln.fileio import DataFileError
-from waypoint_vln.geometry import FRAME_SIZE, NUM_FRAMES
+from waypoint_vln.geometry import FRAME_SIZE, FRAME_SPACING_DEG, NUM_FRAMES
 from waypoint_vln.models.attention import Attention
 from waypoint_vln.models.checkpoint import Checkpoint
 from waypoint_vln.models.distributions import WaypointActionBatch, WaypointDistribution
@@ -108,7 +108,7 @@ class ModelConfig:
     """Size of the projected, frame-averaged RGB summary fed to the visual history GRU."""
     context_size: int = 64
     """Size of the projected previous-frame context C fed to the visual history GRU."""
-    max_offset_deg: float = 15.0
+    max_offset_deg: float = FRAME_SPACING_DEG / 2
     """Offsets lie in [-max_offset_deg, max_offset_deg] degrees (half the 30-degree frame spacing)."""
     min_distance: float = 0.25
     """Lower bound (m) of the continuous distance."""
