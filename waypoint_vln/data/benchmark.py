@@ -29,6 +29,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy import ndimage
+from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from waypoint_vln import seeding
 from waypoint_vln.data.episodes import Episode, Goal, GroundTruth, Instruction, write_split
@@ -138,7 +140,7 @@ def scene_id_of(name: str) -> str:
 
 def _room_raster(scene, grid) -> np.ndarray:
     """int32[rows, cols] room id of each grid cell centre (-1 outside every room)."""
-    from matplotlib.path import Path as PolygonPath
+    from matplotlib.path import Path as PolygonPath  # lazy: matplotlib costs ~0.4 s to import
 
     rows, cols = grid.shape
     cz, cx = np.mgrid[0:rows, 0:cols]
@@ -151,8 +153,6 @@ def _room_raster(scene, grid) -> np.ndarray:
 
 def _landmark_cells(scene, grid) -> np.ndarray:
     """Flat indices of walkable cells within 1 m of some object's footprint (goal candidates)."""
-    from scipy import ndimage
-
     near = np.zeros(grid.shape, dtype=bool)
     for obj in scene.objects:
         r0, c0 = grid.world_to_cell(obj.bbox_min)
@@ -165,8 +165,6 @@ def _landmark_cells(scene, grid) -> np.ndarray:
 def make_visibility(mesh) -> Callable[[np.ndarray, object], bool]:
     """Line-of-sight test by ray casting (Embree): an object is visible from an eye point when
     the first surface hit toward its box centre is not nearer than the box itself."""
-    from trimesh.ray.ray_pyembree import RayMeshIntersector
-
     caster = RayMeshIntersector(mesh)
 
     def visible(eye: np.ndarray, obj) -> bool:

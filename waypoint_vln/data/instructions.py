@@ -193,6 +193,7 @@ def _neighbours(scene, room) -> list:
     if scene.doors:
         ids = {i for d in scene.doors if room.id in d.room_ids for i in d.room_ids} - {room.id}
         return [r for r in scene.rooms if r.id in ids]
+    # lazy: shapely costs ~0.2 s to import and only scenes without door annotations need it
     from shapely.geometry import Polygon
 
     own = Polygon(room.polygon)

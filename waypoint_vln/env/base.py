@@ -27,11 +27,12 @@ from waypoint_vln.env.map_view import top_down_picture
 from waypoint_vln.env.records import Trajectory
 from waypoint_vln.env.spaces import observation_space
 from waypoint_vln.geometry import FRAME_SIZE, FRAME_SPACING_RAD, NUM_FRAMES
+from waypoint_vln.sim.navmesh import SnapError
+from waypoint_vln.sim.simulator import SimConfig, Simulator
 from waypoint_vln.task import SUCCESS_DISTANCE
 
 if TYPE_CHECKING:
     from waypoint_vln.data.episodes import Episode
-    from waypoint_vln.sim.simulator import SimConfig, Simulator
 
 
 class EnvStateError(RuntimeError):
@@ -180,8 +181,6 @@ class NavEnvBase(gymnasium.Env):
                         f"{self.config.rgb_size}/{self.config.depth_size}; build both with the same sizes"
                     )
             else:
-                from waypoint_vln.sim.simulator import SimConfig, Simulator
-
                 path = self._scenes_dir / scene_id
                 if not path.exists():
                     raise FileNotFoundError(f"{path}: scene of episode scene_id {scene_id!r} not found under {self._scenes_dir}")
@@ -233,8 +232,6 @@ class NavEnvBase(gymnasium.Env):
         episode = self._select_episode(options)
         self.episode = episode
         self.sim = self._simulator(episode.scene_id)
-        from waypoint_vln.sim.navmesh import SnapError
-
         try:
             self.sim.set_state(np.asarray(episode.start_position, dtype=np.float64), float(episode.start_heading))
         except (SnapError, ValueError) as e:

@@ -38,7 +38,7 @@ def draw_episode_map(grid, record: dict, reference_path, goal, out_path: str | P
     waypoints, instruction, episode_id); reference_path: float[N, 3] world metres (ground-truth
     locations or the episode's reference path); goal: [x, y, z] or None (test split).
     """
-    import matplotlib
+    import matplotlib  # lazy: matplotlib costs ~0.4 s to import; only drawing needs it
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

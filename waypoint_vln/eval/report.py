@@ -7,6 +7,8 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
+from rich.progress import track
+
 from waypoint_vln.data.episodes import load_split
 from waypoint_vln.eval.evaluator import METRICS, read_records
 from waypoint_vln.eval.maps import draw_episode_map
@@ -50,8 +52,6 @@ def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, max
     data_dir / split_name: the dataset the run evaluated (for scenes, goals and reference paths);
     progress: show a rich progress bar while the maps are drawn.
     """
-    from rich.progress import track
-
     run_dir = Path(run_dir)
     records = read_records(run_dir)
     summary = read_json(run_dir / "summary.json")

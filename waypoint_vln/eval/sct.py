@@ -420,7 +420,7 @@ def minimal_time(sim, episode, model: MotionModel, config: RRTStarConfig = RRTSt
 
 def plot_convergence(curves: dict[str, np.ndarray], out_path: str | Path) -> Path:
     """Line plot of best T (s) against RRT* iterations, one line per episode (PNG, atomic)."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib costs ~0.4 s to import; only plotting needs it
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -11,6 +11,7 @@ import math
 from collections import OrderedDict
 
 import numpy as np
+import skfmm
 
 from waypoint_vln.sim.navmesh import SnapError, WalkableGrid
 
@@ -93,8 +94,6 @@ class GeodesicOracle:
         return steps
 
     def _compute_field(self, key: tuple[int, ...]) -> np.ndarray:
-        import skfmm
-
         grid = self.grid
         field = np.full(grid.shape, np.inf, dtype=np.float32)
         if not key:

@@ -36,7 +36,7 @@ def draw_scene_map(ax, scene: Scene, navigable=None, *, labels: bool = True,
     `level`: draw only rooms of that storey (None = all). Scenes without rooms (plain meshes)
     get their mesh footprint outline instead.
     """
-    from matplotlib.patches import Polygon, Rectangle
+    from matplotlib.patches import Polygon, Rectangle  # lazy: matplotlib costs ~0.4 s to import
 
     rooms = [r for r in scene.rooms if level is None or r.level == level]
     for room in rooms:

@@ -17,6 +17,7 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
+from embreex import mesh_construction, rtcore_scene
 from scipy import ndimage
 
 from waypoint_vln.fileio import DataFileError, atomic_write_bytes
@@ -325,8 +326,6 @@ def _disk(radius_cells: float) -> np.ndarray:
 
 def _floor_heights(triangles, origin, rows, cols, cell, top_y, min_headroom) -> np.ndarray:
     """float64[rows, cols] floor y per cell centre (nan: none), by multi-layer downward rays."""
-    from embreex import mesh_construction, rtcore_scene
-
     scene = rtcore_scene.EmbreeScene()
     mesh_construction.TriangleMesh(scene=scene, vertices=triangles.astype(np.float32))
     normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])

@@ -22,6 +22,7 @@ import math
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from embreex import mesh_construction, rtcore_scene
 
 from waypoint_vln.geometry import FRAME_SPACING_DEG, NUM_FRAMES
 from waypoint_vln.sim.scene import Scene, SceneError
@@ -61,8 +62,6 @@ class PanoramaRenderer:
     def __init__(self, scene: Scene, rgb_size: int | tuple[int, int] = 64,
                  depth_size: int | tuple[int, int] = 64, hfov_deg: float = 90.0,
                  camera_height: float = 1.25, depth_max: float = 10.0, threads: int = 2) -> None:
-        from embreex import mesh_construction, rtcore_scene
-
         if len(scene.mesh.faces) == 0:
             raise SceneError(f"scene {scene.name!r}: cannot render a mesh without triangles")
         if not 0 < hfov_deg < 180:

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from PIL import Image
 
 from waypoint_vln.fileio import atomic_write_bytes, atomic_write_text
 
@@ -350,8 +351,6 @@ def _export_glb(scene: Scene) -> bytes:
             rgba = np.concatenate([colors, np.full((len(colors), 1), 255, np.uint8)], axis=1)
             part = trimesh.Trimesh(vertices, faces, vertex_colors=rgba, process=False)
         else:
-            from PIL import Image
-
             material = trimesh.visual.material.PBRMaterial(
                 baseColorTexture=Image.fromarray(scene.textures[group]),
                 baseColorFactor=[255, 255, 255, 255], metallicFactor=0.0, roughnessFactor=1.0)

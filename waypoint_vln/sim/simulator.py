@@ -19,6 +19,8 @@ from waypoint_vln.sim import agent as motion
 from waypoint_vln.sim.agent import AgentState
 from waypoint_vln.sim.geodesic import GeodesicOracle
 from waypoint_vln.sim.navmesh import GRID_FORMAT_VERSION, SnapError, WalkableGrid, mesh_fingerprint
+from waypoint_vln.sim.render import PanoramaRenderer
+from waypoint_vln.sim.scene import Scene
 
 
 @dataclass(frozen=True)
@@ -99,8 +101,6 @@ class Simulator:
         The cache lies beside the scene (or in `cache_dir`) and is reused only when its mesh
         fingerprint and grid parameters match; it is skipped when the directory is not writable.
         """
-        from waypoint_vln.sim.scene import Scene
-
         path = Path(path)
         config = config or SimConfig()
         scene = Scene.load(path)
@@ -149,8 +149,6 @@ class Simulator:
     def renderer(self):
         """The scene's `PanoramaRenderer`, built on first use."""
         if self._renderer is None:
-            from waypoint_vln.sim.render import PanoramaRenderer
-
             c = self.config
             self._renderer = PanoramaRenderer(self.scene, rgb_size=c.rgb_size, depth_size=c.depth_size,
                                               hfov_deg=c.hfov_deg, camera_height=c.camera_height,

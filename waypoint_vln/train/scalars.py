@@ -18,7 +18,7 @@ class ScalarLogger:
         self.last: dict[str, float] = {}
         self._writer = None
         if enabled:
-            from torch.utils.tensorboard import SummaryWriter
+            from torch.utils.tensorboard import SummaryWriter  # lazy: ~1.5 s to import; rank 0 only
 
             self._writer = SummaryWriter(log_dir=str(Path(out_dir) / "tensorboard"))
 
