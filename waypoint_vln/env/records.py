@@ -38,7 +38,9 @@ class Trajectory:
     translation), world metres / radians; continuous-navigator translations also add the poses
     passed along them, at most 0.25 m apart (`env.navigators.TRACE_SPACING_M`). actions: low-level action ids executed (discrete
     navigator, low-level env; empty for the continuous navigator; STOP is not included).
-    waypoints: one dict per waypoint step {r, theta, frame, offset, target: [x, y, z]}.
+    waypoints: one dict per waypoint step {r (m), theta (rad), frame, offset (rad), target: [x, y, z],
+    position: [x, y, z] and heading (rad) of the pose the waypoint was chosen at, first_command:
+    index in `commands` of its first executed command}.
     commands: executed `MotionCommand`s. stopped: the agent called STOP. collisions: number of
     motions that hit an obstacle.
     """

@@ -54,8 +54,12 @@ class WaypointNavEnv(NavEnvBase):
         frame, offset = action.decomposed()
         state = self.sim.state
         target = np.asarray(state.position, dtype=np.float64) + action.r * np.asarray(forward_vector(state.heading + action.theta))
+        # the pose the agent chose from (its panorama) and where its commands begin: the report
+        # renders the 12 frames there and splits the commands per waypoint
         self.trajectory.waypoints.append(
-            {"r": float(action.r), "theta": float(action.theta), "frame": frame, "offset": float(offset), "target": [float(v) for v in target]}
+            {"r": float(action.r), "theta": float(action.theta), "frame": frame, "offset": float(offset), "target": [float(v) for v in target],
+             "position": [float(v) for v in state.position], "heading": float(state.heading),
+             "first_command": len(self.trajectory.commands)}
         )
         budget = self.config.max_lowlevel_steps - len(self.trajectory.actions)
         collided = self.navigator.execute(self.sim, action, self.trajectory, budget)
