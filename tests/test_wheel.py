@@ -69,3 +69,7 @@ def test_the_installed_wheel_runs_outside_the_clone(fresh_venv, tmp_path):
     make = ("import gymnasium, waypoint_vln.env; env = gymnasium.make('waypoint_vln/LowLevelNav-v0', data_dir='data', "
             "split='val_unseen', render=False); print(sorted(env.reset(seed=0)[0]))")
     assert "instruction" in run([str(fresh_venv / "python"), "-c", make], cwd=tmp_path).stdout
+    shipped = ("from waypoint_vln.train.config import load_experiment, shipped_configs; "
+               "print(shipped_configs(), load_experiment('wpn-dc').model.distance, load_experiment('demo').name)")
+    out = run([str(fresh_venv / "python"), "-c", shipped], cwd=tmp_path).stdout
+    assert "'hpn--'" in out and "'il-wpn-dc'" in out and out.strip().endswith("discrete demo")
