@@ -8,6 +8,7 @@ identical files (deterministic agents reseed per episode or carry no state acros
 
 Run directory:
 - `episodes.jsonl`: one JSON object per episode in split order: episode_id, scene_id, instruction,
+  geodesic_distance (the episode's start-to-goal metres, None without a goal),
   the trajectory record (positions, headings, actions, waypoints, commands, stopped, collisions)
   and `metrics` (docs/metrics.md).
 - `summary.json`: mean of every metric over the episodes (VLN-CE `stats_*.json` style, flat) plus
@@ -157,7 +158,8 @@ class _EpisodeRunner:
         (played,) = run_episodes([self.env], [episode.episode_id], self.actor)
         trajectory, steps = played.trajectory, played.steps
         record = {"episode_id": episode.episode_id, "scene_id": episode.scene_id,
-                  "instruction": episode.instruction.instruction_text, **trajectory.to_dict()}
+                  "instruction": episode.instruction.instruction_text,
+                  "geodesic_distance": episode.info.get("geodesic_distance"), **trajectory.to_dict()}
         record["metrics"] = self._metrics(episode, trajectory, steps)
         return record
 
@@ -240,7 +242,8 @@ def predictions(records: Sequence[dict]) -> dict:
     return out
 
 
-def _format(value, unit: str) -> str:
+def format_metric(value, unit: str) -> str:
+    """A metric as tables show it: fractions in % (1 decimal), other units with 2 decimals, None as '-'."""
     if value is None:
         return "-"
     return f"{100 * value:.1f}" if unit == "fraction" else f"{value:.2f}"
@@ -252,9 +255,9 @@ def markdown_table(summaries: dict[str, dict]) -> str:
     lines = ["| metric | unit | " + " | ".join(names) + " |", "|---|---|" + "---|" * len(names)]
     for key, short, unit in METRICS:
         shown_unit = "%" if unit == "fraction" else unit
-        lines.append(f"| {short} | {shown_unit} | " + " | ".join(_format(s.get(key), unit) for s in summaries.values()) + " |")
+        lines.append(f"| {short} | {shown_unit} | " + " | ".join(format_metric(s.get(key), unit) for s in summaries.values()) + " |")
     lines.append("| episodes | | " + " | ".join(str(s.get("num_episodes", "-")) for s in summaries.values()) + " |")
-    lines.append("| success radius | m | " + " | ".join(_format(s.get("success_distance"), "m") for s in summaries.values()) + " |")
+    lines.append("| success radius | m | " + " | ".join(format_metric(s.get("success_distance"), "m") for s in summaries.values()) + " |")
     if any(s.get("num_skipped") for s in summaries.values()):
         lines.append("| skipped episodes | | " + " | ".join(str(s.get("num_skipped", "-")) for s in summaries.values()) + " |")
     return "\n".join(lines) + "\n"
