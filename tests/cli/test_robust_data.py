@@ -138,3 +138,8 @@ def test_unreadable_scenes_are_reported_per_episode(broken_copy, content):
 def test_check_accepts_a_split_folder(tiny_dir):
     result = assert_ok(invoke("data", "check", tiny_dir / SPLIT))
     assert f"{SPLIT}.json.gz: 9 episodes, ok" in result.output
+
+
+def test_stats_reference_must_be_one_split(tiny_dir):
+    assert_clean_error(invoke("data", "stats", tiny_dir / SPLIT, "--reference", tiny_dir), "--reference", "one split")
+    assert_ok(invoke("data", "stats", tiny_dir / SPLIT, "--reference", tiny_dir / "train"))

@@ -178,7 +178,10 @@ def register(app: typer.Typer) -> None:
 
         columns = [(name, _load_stats(name, file)) for name, file in split_files(path)]
         if reference is not None:
-            (ref_name, ref_file), = split_files(reference)
+            references = split_files(reference)
+            if len(references) != 1:
+                raise typer.BadParameter(f"--reference {reference}: expected one split file, found {len(references)} splits")
+            (ref_name, ref_file), = references
             columns.append((f"reference: {ref_name}", _load_stats(ref_name, ref_file)))
         table = Table(title=f"split statistics: {path}")
         table.add_column("statistic")
