@@ -82,7 +82,9 @@ class Checkpoint:
         try:
             raw = torch.load(path, map_location=map_location, weights_only=True)
         except Exception as e:  # noqa: BLE001 - torch raises many types for corrupt or foreign files
-            raise DataFileError(f"{path}: not a readable torch checkpoint ({type(e).__name__})") from e
+            detail = (str(e).strip().splitlines() or [""])[0][:160]
+            raise DataFileError(f"{path}: not a readable torch checkpoint: corrupt, truncated or another kind "
+                                f"of file ({type(e).__name__}: {detail})") from e
         return cls.from_dict(raw, path)
 
     @classmethod
