@@ -118,9 +118,13 @@ def test_numeric_and_path_options_are_checked(tmp_path, args, words):
     assert not out.exists() or not any(out.rglob("*.glb"))
 
 
-def test_scene_show_rejects_a_zero_size(tiny_dir, tmp_path):
+@pytest.mark.parametrize(("options", "words"), [
+    (["--size", "0"], ["--size"]), (["--x", "nan", "--z", "0"], ["--x", "finite"]),
+    (["--x", "1"], ["--x", "--z"]), (["--heading", "inf"], ["--heading", "finite"]),
+])
+def test_scene_show_rejects_bad_numbers(tiny_dir, tmp_path, options, words):
     scene = next((tiny_dir / "scenes").rglob("*.glb"))
-    assert_clean_error(invoke("scene", "show", scene, "--out", tmp_path / "x.png", "--size", "0"), "size")
+    assert_clean_error(invoke("scene", "show", scene, "--out", tmp_path / "x.png", *options), *words)
     assert not (tmp_path / "x.png").exists()
 
 

@@ -41,6 +41,9 @@ def register(app: typer.Typer) -> None:
 
         if (x is None) != (z is None):
             raise typer.BadParameter("give both --x and --z, or neither")
+        for name, value in (("--x", x), ("--z", z), ("--heading", heading)):
+            if value is not None and not math.isfinite(value):
+                raise typer.BadParameter(f"{name} {value}: expected a finite number")
         scene = Scene.load(scene_path)
         picture = write_scene_picture(scene, out, None if x is None else (x, z), math.radians(heading), size)
         typer.echo(f"wrote {picture}")
