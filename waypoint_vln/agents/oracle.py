@@ -23,18 +23,9 @@ from typing import Any, Literal
 import numpy as np
 
 from waypoint_vln.agents.expert import ExpertConfig, WaypointExpert, walkable_rays
-from waypoint_vln.env.actions import (
-    FORWARD_STEP_M,
-    MOVE_FORWARD,
-    STOP,
-    TURN_LEFT,
-    TURN_RIGHT,
-    TURN_STEP_RAD,
-    WaypointAction,
-)
+from waypoint_vln.env.actions import MOVE_FORWARD, STOP, TURN_LEFT, TURN_RIGHT, WaypointAction
 from waypoint_vln.sim.agent import SUBSTEP_CELLS
-
-_NUM_HEADINGS = round(2 * math.pi / TURN_STEP_RAD)  # 24 headings 15 deg apart
+from waypoint_vln.task import FORWARD_STEP_M, NUM_TURN_HEADINGS, TURN_STEP_RAD
 
 
 def _episode_goal(episode) -> np.ndarray:
@@ -54,7 +45,7 @@ class OracleWaypointAgent:
         if navigator not in ("cn", "dn"):
             raise ValueError(f"OracleWaypointAgent: navigator must be 'cn' or 'dn', got {navigator!r}")
         self.navigator = navigator
-        self.expert = WaypointExpert(expert or (ExpertConfig(num_rays=_NUM_HEADINGS) if navigator == "dn" else None))
+        self.expert = WaypointExpert(expert or (ExpertConfig(num_rays=NUM_TURN_HEADINGS) if navigator == "dn" else None))
         self._env: Any = None
         self._goal: np.ndarray | None = None
 
@@ -96,11 +87,11 @@ class OracleLowLevelAgent:
         here = float(sim.geodesic_distance(position, self._goal))
         if not math.isfinite(here) or here <= self.stop_distance:
             return STOP
-        headings = sim.state.heading + np.arange(_NUM_HEADINGS) * TURN_STEP_RAD
+        headings = sim.state.heading + np.arange(NUM_TURN_HEADINGS) * TURN_STEP_RAD
         ends, reachable = walkable_rays(grid, position, headings, FORWARD_STEP_M, grid.cell * SUBSTEP_CELLS)
         rows, cols = grid.world_to_cell(ends[:, -1])
         field = sim.geodesic.distance_field(self._goal)
-        values = np.full(_NUM_HEADINGS, np.inf)
+        values = np.full(NUM_TURN_HEADINGS, np.inf)
         free = reachable[:, -1]  # walkable, hence inside the grid
         values[free] = field[rows[free], cols[free]]
         best = int(np.argmin(values))
@@ -108,5 +99,5 @@ class OracleLowLevelAgent:
             return TURN_LEFT
         if values[0] <= values[best] + self.keep_heading_margin and values[0] < here:
             return MOVE_FORWARD
-        return TURN_LEFT if best <= _NUM_HEADINGS // 2 else TURN_RIGHT
+        return TURN_LEFT if best <= NUM_TURN_HEADINGS // 2 else TURN_RIGHT
 

@@ -40,7 +40,7 @@ from waypoint_vln.fileio import write_json
 from waypoint_vln.sim.agent import AgentState, heading_to_quaternion, move_forward
 from waypoint_vln.sim.procgen import generate_house
 from waypoint_vln.sim.simulator import Simulator
-from waypoint_vln.task import SUCCESS_DISTANCE
+from waypoint_vln.task import FORWARD_STEP_M, NUM_TURN_HEADINGS, SUCCESS_DISTANCE, TURN_STEP_RAD
 
 SPLITS = ("train", "val_seen", "val_unseen", "test")
 WITHHELD_SPLIT = "test_withheld"
@@ -51,8 +51,6 @@ GEODESIC_SCALE = 4.0
 REFERENCE_SPACING = 2.0
 """Target distance (metres of path) between consecutive reference-path points."""
 INSTRUCTIONS_PER_PATH = 3
-FORWARD_STEP = 0.25
-TURN_STEP = math.radians(15.0)
 FOLLOWER_STOP_RADIUS = 0.5
 """The ground-truth follower stops when this close (horizontal metres) to the goal (VLN-CE)."""
 TURN_PENALTY = 0.02
@@ -202,8 +200,8 @@ def follow_path(grid, field: np.ndarray, start: np.ndarray, heading: float,
     the lowest field value (+ TURN_PENALTY per turn), turn there the short way, step; STOP within
     FOLLOWER_STOP_RADIUS (horizontal) of the goal. Returns (locations at the start and after
     every forward step, actions), or None when it does not arrive within MAX_FOLLOWER_STEPS."""
-    turns = np.arange(24)
-    turn_count = np.minimum(turns, 24 - turns)
+    turns = np.arange(NUM_TURN_HEADINGS)
+    turn_count = np.minimum(turns, NUM_TURN_HEADINGS - turns)
     fractions = np.array([0.5, 1.0])[:, None, None]
     state = AgentState(start, heading)
     locations = [[float(v) for v in state.position]]
@@ -213,20 +211,21 @@ def follow_path(grid, field: np.ndarray, start: np.ndarray, heading: float,
         if np.linalg.norm((here - goal)[[0, 2]]) < FOLLOWER_STOP_RADIUS:
             actions.append(0)
             return locations, actions
-        headings = state.heading + turns * TURN_STEP
-        step = np.stack([-np.sin(headings), np.zeros(24), -np.cos(headings)], 1) * FORWARD_STEP
+        headings = state.heading + turns * TURN_STEP_RAD
+        step = np.stack([-np.sin(headings), np.zeros(NUM_TURN_HEADINGS), -np.cos(headings)], 1) * FORWARD_STEP_M
         probes = here + fractions * step
         free = grid.is_navigable(probes).all(axis=0)
         rows, cols = grid.world_to_cell(probes[-1])
         inside = (rows >= 0) & (rows < field.shape[0]) & (cols >= 0) & (cols < field.shape[1])
-        value = np.full(24, np.inf)
+        value = np.full(NUM_TURN_HEADINGS, np.inf)
         value[inside] = field[rows[inside], cols[inside]]
         cost = np.where(free, value + TURN_PENALTY * turn_count, np.inf)
         best = int(np.argmin(cost))
         if not np.isfinite(cost[best]):
             return None
-        actions.extend([2] * best if best <= 12 else [3] * (24 - best))
-        state, _ = move_forward(grid, AgentState(here, headings[best]), FORWARD_STEP, allow_sliding=True)
+        half = NUM_TURN_HEADINGS // 2
+        actions.extend([2] * best if best <= half else [3] * (NUM_TURN_HEADINGS - best))
+        state, _ = move_forward(grid, AgentState(here, headings[best]), FORWARD_STEP_M, allow_sliding=True)
         actions.append(1)
         locations.append([float(v) for v in state.position])
     return None

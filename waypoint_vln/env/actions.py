@@ -20,10 +20,7 @@ MOVE_FORWARD = 1
 TURN_LEFT = 2
 TURN_RIGHT = 3
 LOWLEVEL_ACTION_NAMES = ("STOP", "MOVE_FORWARD", "TURN_LEFT", "TURN_RIGHT")
-FORWARD_STEP_M = 0.25
-"""Distance of one MOVE_FORWARD (metres)."""
-TURN_STEP_RAD = math.radians(15.0)
-"""Angle of one TURN_LEFT / TURN_RIGHT (radians)."""
+# Their sizes: `waypoint_vln.task.FORWARD_STEP_M` (metres) and `TURN_STEP_RAD` (radians).
 
 def decompose_theta(theta: float) -> tuple[int, float]:
     """(frame, offset): the panorama frame nearest to `theta` and the remainder in [-15, 15) deg.

@@ -16,18 +16,17 @@ import numpy as np
 from gymnasium import spaces
 
 from waypoint_vln.env.actions import (
-    FORWARD_STEP_M,
     LOWLEVEL_ACTION_NAMES,
     MOVE_FORWARD,
     STOP,
     TURN_LEFT,
     TURN_RIGHT,
-    TURN_STEP_RAD,
     decompose_theta,
 )
 from waypoint_vln.env.base import NavEnvBase
 from waypoint_vln.env.navigators import execute_lowlevel
 from waypoint_vln.geometry import FRAME_SPACING_RAD
+from waypoint_vln.task import FORWARD_STEP_M, TURN_STEP_RAD
 
 _EQUIVALENT_WAYPOINT = {MOVE_FORWARD: (FORWARD_STEP_M, 0.0), TURN_LEFT: (0.0, TURN_STEP_RAD), TURN_RIGHT: (0.0, -TURN_STEP_RAD)}
 

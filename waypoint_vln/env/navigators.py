@@ -24,23 +24,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from waypoint_vln.env.actions import (
-    FORWARD_STEP_M,
-    MOVE_FORWARD,
-    TURN_LEFT,
-    TURN_RIGHT,
-    TURN_STEP_RAD,
-    WaypointAction,
-)
+from waypoint_vln.env.actions import MOVE_FORWARD, TURN_LEFT, TURN_RIGHT, WaypointAction
 from waypoint_vln.env.records import Trajectory
 from waypoint_vln.geometry import wrap_angle
 from waypoint_vln.sim import agent as motion
+from waypoint_vln.task import FORWARD_STEP_M, NUM_TURN_HEADINGS, TURN_STEP_RAD
 
 if TYPE_CHECKING:
     from waypoint_vln.sim.simulator import Simulator
 
-_NUM_HEADINGS = round(2 * math.pi / TURN_STEP_RAD)  # 24
-_HEADING_ANGLES = np.arange(_NUM_HEADINGS) * TURN_STEP_RAD
+_HEADING_ANGLES = np.arange(NUM_TURN_HEADINGS) * TURN_STEP_RAD
 TRACE_SPACING_M = FORWARD_STEP_M
 """Most metres between consecutive recorded positions along a continuous-navigator translation."""
 _STEPS = FORWARD_STEP_M * np.stack([np.cos(_HEADING_ANGLES), np.sin(_HEADING_ANGLES)], axis=1)
@@ -127,10 +120,10 @@ class DiscreteNavigator:
         best = int(np.argmin(dist))
         if dist[best] >= gap:
             return None
-        diff = (best - est_heading_steps) % _NUM_HEADINGS
+        diff = (best - est_heading_steps) % NUM_TURN_HEADINGS
         if diff == 0:
             return MOVE_FORWARD
-        return TURN_LEFT if diff <= _NUM_HEADINGS // 2 else TURN_RIGHT
+        return TURN_LEFT if diff <= NUM_TURN_HEADINGS // 2 else TURN_RIGHT
 
     def execute(self, sim: Simulator, action: WaypointAction, trajectory: Trajectory, budget: int | None = None) -> bool:
         """Carry out the waypoint with at most min(max_actions, budget) low-level actions;
@@ -151,14 +144,14 @@ class DiscreteNavigator:
             if step == MOVE_FORWARD:
                 position = position + _STEPS[heading_steps]
             else:
-                heading_steps = (heading_steps + (1 if step == TURN_LEFT else -1)) % _NUM_HEADINGS
-        bearing_steps = round(wrap_angle(action.theta) / TURN_STEP_RAD) % _NUM_HEADINGS
+                heading_steps = (heading_steps + (1 if step == TURN_LEFT else -1)) % NUM_TURN_HEADINGS
+        bearing_steps = round(wrap_angle(action.theta) / TURN_STEP_RAD) % NUM_TURN_HEADINGS
         while used < limit and heading_steps != bearing_steps:
-            diff = (bearing_steps - heading_steps) % _NUM_HEADINGS
-            step = TURN_LEFT if diff <= _NUM_HEADINGS // 2 else TURN_RIGHT
+            diff = (bearing_steps - heading_steps) % NUM_TURN_HEADINGS
+            step = TURN_LEFT if diff <= NUM_TURN_HEADINGS // 2 else TURN_RIGHT
             execute_lowlevel(sim, step, trajectory, self.allow_sliding)
             used += 1
-            heading_steps = (heading_steps + (1 if step == TURN_LEFT else -1)) % _NUM_HEADINGS
+            heading_steps = (heading_steps + (1 if step == TURN_LEFT else -1)) % NUM_TURN_HEADINGS
         return collided
 
 
