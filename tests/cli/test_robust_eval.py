@@ -182,6 +182,22 @@ def test_a_torch_file_that_is_no_checkpoint_prints_one_line(tiny_dir, tmp_path):
                        "other.pt", "checkpoint")
 
 
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_checkpoint_whose_weights_do_not_load_prints_one_line(tiny_dir, tmp_path, workers):
+    import dataclasses
+
+    import torch
+
+    from waypoint_vln.models.checkpoint import Checkpoint
+    from waypoint_vln.models.wpn import ModelConfig
+
+    path = tmp_path / "ckpt.pt"
+    Checkpoint(dataclasses.asdict(ModelConfig()), {"bogus": torch.zeros(2)}, vocab_size=10, embedding_dim=50).write(path)
+    out = tmp_path / "run"
+    assert_clean_error(invoke("eval", "--checkpoint", path, "--data", tiny_dir, "--out", out, "--workers", workers), "ckpt.pt")
+    assert not out.exists()
+
+
 def test_compare_on_missing_empty_and_wrong_run_dirs(intact_run, tmp_path):
     (tmp_path / "empty").mkdir()
     assert_clean_error(invoke("eval", "--compare", intact_run, tmp_path / "missing"), "missing", "summary.json")

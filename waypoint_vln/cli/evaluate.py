@@ -94,5 +94,6 @@ def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, o
     from waypoint_vln.eval.motion_model import MotionModel
 
     MotionModel.load(robot)
+    factory()   # a checkpoint whose weights do not load fails here, before --out is touched
     return evaluate(factory, load_split(data, split), out, config, workers=workers, max_episodes=max_episodes,
                     sct_cache=sct_cache, description=description, existing=existing)
