@@ -279,6 +279,7 @@ def test_a_corrupt_scene_skips_its_episodes_and_says_why(broken_copy, tmp_path):
     scene.with_suffix(".navgrid.npz").unlink()
     assert_clean_error(invoke(*eval_args(data, tmp_path / "run")), "no episode could be evaluated", "scene cannot be loaded",
                        scene.name)
+    assert not (tmp_path / "run").exists()
 
 
 class _FailsOnEpisode:

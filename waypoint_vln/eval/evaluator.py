@@ -297,6 +297,12 @@ def read_records(run_dir: str | Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
+def _nothing_to_score(split_name: str, skipped: dict[str, str]) -> ValueError:
+    episode_id, reason = next(iter(skipped.items()))
+    return ValueError(f"split {split_name}: no episode could be evaluated; all {len(skipped)} were skipped "
+                      f"(episode {episode_id}: {reason})")
+
+
 def evaluate(
     agent_factory: Callable[[], Any],
     split,
@@ -329,13 +335,15 @@ def evaluate(
         raise ValueError(f"split {split.name}: duplicate episode ids; each episode must be evaluated exactly once")
     out_dir = Path(out_dir)
     sct_cache = Path(sct_cache) if sct_cache is not None else out_dir / "sct_cache"
-    identity = run_identity(split.name, description, dataclasses.asdict(config), ids)
-    records = claim_run_dir(out_dir, existing, identity)
     skipped: dict[str, str] = {}
     for problem in unrunnable_episodes(dataclasses.replace(split, episodes=episodes)):
         key = str(problem.episode_id)
         skipped[key] = f"{skipped[key]}; " if key in skipped else ""
         skipped[key] += f"{problem.field}: {problem.problem}"
+    if len(skipped) == len(ids):
+        raise _nothing_to_score(split.name, skipped)
+    identity = run_identity(split.name, description, dataclasses.asdict(config), ids)
+    records = claim_run_dir(out_dir, existing, identity)
     todo = [e for e in episodes if str(e.episode_id) not in records and str(e.episode_id) not in skipped]
     todo_ids = [str(e.episode_id) for e in todo]
     started = time.perf_counter()
@@ -363,9 +371,7 @@ def evaluate(
     seconds = time.perf_counter() - started
     ordered = [records[i] for i in ids if i in records]
     if not ordered:
-        first = next(iter(skipped.items()))
-        raise ValueError(f"split {split.name}: no episode could be evaluated; all {len(skipped)} were skipped "
-                         f"(episode {first[0]}: {first[1]})")
+        raise _nothing_to_score(split.name, skipped)
     summary = {**summarize(ordered), "success_distance": config.success_distance,
                "num_skipped": len(skipped), "skipped": {i: skipped[i] for i in ids if i in skipped}}
     atomic_write_text(out_dir / "episodes.jsonl", "".join(json.dumps(r) + "\n" for r in ordered))
