@@ -322,6 +322,7 @@ class PPORun(Trainer):
 
     def close(self) -> None:
         self.envs.close()
+        super().close()
 
     def train_loop(self, bar: ProgressBar) -> bool:
         """`ppo.num_updates` collect + update steps; True when stopped (agreed by all ranks)."""

@@ -286,7 +286,7 @@ class ILTrainer(Trainer):
 
     Position in the run (`Checkpoint.resume["position"]`): `round` (collection round), `collected`
     (its shards exist), `epoch` within the round, `batch` within the epoch. Epoch e of round k
-    shuffles the shards with a generator seeded from (seed, 6, k, e), so a resumed run replays the
+    shuffles the shards with a generator seeded from (seed, IL_BATCH_ORDER, k, e), so a resumed run replays the
     same batches. `on_batch(trainer)` is called after every gradient step (tests, time budgets).
     """
 
@@ -355,6 +355,12 @@ class ILTrainer(Trainer):
         if self._train_envs is None:
             self._train_envs = make_envs(self.cfg, self.cfg.train.split, self.cfg.train.num_envs)
         return self._train_envs
+
+    def close(self) -> None:
+        for env in self._train_envs or []:
+            env.close()
+        self._train_envs = None
+        super().close()
 
     # ---- one gradient step
     def gradient_step(self, paths: list[Path]) -> dict[str, float]:

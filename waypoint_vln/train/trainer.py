@@ -15,6 +15,7 @@ Under torchrun every rank builds a trainer; rank 0 logs, evaluates and writes fi
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -74,7 +75,7 @@ def benchmark_identity(cfg: ExperimentConfig, split: Split) -> dict[str, Any]:
     return identity
 
 
-class Trainer:
+class Trainer(ABC):
     """One training run of `cfg` on this process (see the module docstring).
 
     `best` is the best periodic evaluation so far: `spl`, `success` and `step` (the epoch / update
@@ -113,36 +114,40 @@ class Trainer:
 
     # ---- hooks
     @property
+    @abstractmethod
     def step_count(self) -> int:
         """Finished epochs (IL) / updates (PPO): the unit of the log, eval and checkpoint intervals."""
-        raise NotImplementedError
 
+    @abstractmethod
     def total_work(self) -> int:
         """Progress-bar length."""
-        raise NotImplementedError
 
+    @abstractmethod
     def done_work(self) -> int:
         """Progress-bar position (after a resume)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def train_loop(self, bar: ProgressBar) -> bool:
         """Collect and update to the end; True when stopped early by a stop request."""
-        raise NotImplementedError
 
+    @abstractmethod
     def resume_state(self) -> dict[str, Any]:
         """The trainer's part of `Checkpoint.resume` (at least `optimizer`; the base adds `rng`)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def restore(self, ckpt: Checkpoint, path: Path) -> None:
         """Restore the trainer's state from a checkpoint of this kind (weights are already loaded)."""
-        raise NotImplementedError
 
     def named_generators(self) -> dict[str, Any]:
         """Generators saved and restored with the global RNGs (none by default)."""
         return {}
 
     def close(self) -> None:
-        """Release what the subclass holds (env workers)."""
+        """Release the evaluation envs and the logger (subclasses add their envs, then call this)."""
+        for env in self._eval_envs or []:
+            env.close()
+        self._eval_envs = None
+        self.logger.close()
 
     # ---- checkpoints
     def gather_rngs(self) -> list[dict]:
@@ -233,5 +238,4 @@ class Trainer:
             self.save()
         finally:
             self.close()
-            self.logger.close()
         return self.out_dir / ("latest.pt" if stopped else "best.pt")
