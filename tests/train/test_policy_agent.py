@@ -43,3 +43,9 @@ def test_evaluator_runs_the_checkpoint_deterministically(checkpoint, tiny_data, 
     assert runs[0]["num_episodes"] == 2
     episodes = [(tmp_path / f"run{i}" / "episodes.jsonl").read_text() for i in range(2)]
     assert episodes[0] == episodes[1] and len(episodes[0].splitlines()) == 2
+
+
+def test_the_factory_knows_the_success_radius_the_checkpoint_was_trained_with(tiny_data, tmp_path):
+    trainer = ILTrainer(small_config(tiny_data, tmp_path, "env.success_distance=2.5"), progress=False)
+    factory = pickle.loads(pickle.dumps(policy_agent_factory(trainer.save("snapshot.pt"), "cn")))
+    assert factory.trained_success_distance == 2.5

@@ -109,6 +109,8 @@ class PolicyAgentFactory:
     device: str = "cpu"
     torch_threads: int = 1
     model_config: ModelConfig = field(init=False, repr=False, compare=False)
+    trained_success_distance: float | None = field(init=False, repr=False, compare=False)
+    """The success radius (metres) of the env the checkpoint was trained in (None when not recorded)."""
 
     def __post_init__(self) -> None:
         if self.navigator not in ("cn", "dn"):
@@ -117,11 +119,14 @@ class PolicyAgentFactory:
             raise ValueError(f"policy agent: instruction must be one of {INSTRUCTION_MODES}, got {self.instruction!r}")
         if not Path(self.checkpoint).is_file():
             raise FileNotFoundError(f"{self.checkpoint}: checkpoint not found")
+        ckpt = Checkpoint.read(self.checkpoint)
         try:
-            config = ModelConfig.from_dict(Checkpoint.read(self.checkpoint).model_config)
+            config = ModelConfig.from_dict(ckpt.model_config)
         except ModelConfigError as e:
             raise DataFileError(f"{self.checkpoint}: {e}") from e
         object.__setattr__(self, "model_config", config)
+        trained = (ckpt.experiment.get("env") or {}).get("success_distance")
+        object.__setattr__(self, "trained_success_distance", None if trained is None else float(trained))
 
     @property
     def rgb_size(self) -> int:

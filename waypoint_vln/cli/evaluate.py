@@ -91,6 +91,10 @@ def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, o
     sizes = {k: int(getattr(factory, k)) for k in ("rgb_size", "depth_size") if hasattr(factory, k)}
     config = EvalConfig(navigator=navigator, dtw_method=dtw, robot=robot, compute_sct=sct, rrt_iterations=rrt_iterations, **sizes)
     config.validate()
+    trained = getattr(factory, "trained_success_distance", None)
+    if trained is not None and trained != config.success_distance:
+        typer.echo(f"note: {checkpoint} was trained with env.success_distance={trained:g} m; this evaluation scores "
+                   f"success within {config.success_distance:g} m (summary.json records success_distance)", err=True)
     from waypoint_vln.eval.motion_model import MotionModel
 
     MotionModel.load(robot)
