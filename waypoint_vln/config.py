@@ -100,7 +100,7 @@ def load_config(cls: type[T], path: str | Path | None = None, overrides: list[st
     for where, layer in layers:
         try:
             merged = OmegaConf.merge(merged, layer)
-        except OmegaConfBaseException as e:
+        except (OmegaConfBaseException, TypeError) as e:   # TypeError: a mapping where a list belongs
             raise ConfigError(f"{where}: {_message(e)}") from e
     for key, source in getattr(cls, "DERIVED_KEYS", {}).items():
         value = OmegaConf.select(merged, source)

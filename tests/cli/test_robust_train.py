@@ -41,6 +41,7 @@ def train(config_file, data_dir, out_dir, *overrides):
     ("seed=1.5", ["seed"]),
     ("il=3", ["il"]),
     ("model.compact_channels=[4,-8]", ["model.compact_channels"]),
+    ("model.compact_channels={a: 1}", ["model.compact_channels"]),
     ("train.num_envs", ["key=value"]),
 ])
 def test_bad_overrides_name_the_key(config_file, tmp_path, override, words):
