@@ -1,16 +1,25 @@
-"""The HTML report: maps and sections written, and the page renders in headless Chromium
-without console errors (Chromium run headless with `FLAGS`, which keep it off the network)."""
+"""The HTML report in headless Chromium (run with `FLAGS`, which keep it off the network): files
+and relative links, the episode browser (one row per episode; sorting, filtering and paging
+change the visible rows after scripted clicks), the episode page (map, frames, previous / next),
+the comparison page, a run directory copied elsewhere, and no console errors anywhere.
 
+Chromium is driven over the DevTools protocol on a pipe (`--remote-debugging-pipe`: NUL-separated
+JSON messages on file descriptors 3 and 4), with the standard library only."""
+
+import json
+import os
 import re
+import select
 import shutil
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
 
 from waypoint_vln.data.episodes import load_split
-from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate
-from waypoint_vln.eval.report import write_report
+from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate, read_records
+from waypoint_vln.eval.report import write_comparison, write_report
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -18,34 +27,283 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-
          "--enable-logging=stderr", "--v=0"]
 
 
-@pytest.fixture(scope="module")
-def report(mini_data, tmp_path_factory):
-    out = tmp_path_factory.mktemp("forward_run")
-    factory, navigator = builtin_agent("forward")
+class Chromium:
+    """A headless Chromium page driven over the DevTools protocol (see the module docstring)."""
+
+    def __init__(self, profile: Path, timeout: float = 60.0):
+        assert Path(CHROMIUM).exists(), "headless Chromium is missing: run `make chromium` (Debian package chromium)"
+        to_chrome, self._writer = os.pipe()
+        self._reader, from_chrome = os.pipe()
+
+        def on_fds_3_and_4():
+            a, b = os.dup(to_chrome), os.dup(from_chrome)   # above every fd in use, then onto 3 and 4
+            os.dup2(a, 3)
+            os.dup2(b, 4)
+
+        self.process = subprocess.Popen([CHROMIUM, *FLAGS, "--remote-debugging-pipe", f"--user-data-dir={profile}", "about:blank"],
+                                        close_fds=False, preexec_fn=on_fds_3_and_4,
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        os.close(to_chrome)
+        os.close(from_chrome)
+        self.timeout = timeout
+        self._buffer = b""
+        self._id = 0
+        self.events: list[dict] = []
+        self.session = None
+        target = self.call("Target.createTarget", url="about:blank")["targetId"]
+        self.session = self.call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
+        for domain in ("Page", "Runtime", "Log"):
+            self.call(f"{domain}.enable")
+
+    def _read_message(self, deadline: float) -> dict:
+        while b"\0" not in self._buffer:
+            ready, _, _ = select.select([self._reader], [], [], max(0.0, deadline - time.monotonic()))
+            if not ready:
+                raise TimeoutError("Chromium did not answer in time")
+            chunk = os.read(self._reader, 1 << 16)
+            if not chunk:
+                raise RuntimeError("Chromium closed the DevTools pipe")
+            self._buffer += chunk
+        message, self._buffer = self._buffer.split(b"\0", 1)
+        return json.loads(message)
+
+    def call(self, method: str, **params):
+        self._id += 1
+        message = {"id": self._id, "method": method, "params": params}
+        if self.session is not None and not method.startswith(("Target.", "Browser.")):
+            message["sessionId"] = self.session
+        os.write(self._writer, json.dumps(message).encode() + b"\0")
+        deadline = time.monotonic() + self.timeout
+        while True:
+            reply = self._read_message(deadline)
+            if reply.get("id") == self._id:
+                if "error" in reply:
+                    raise RuntimeError(f"{method}: {reply['error']}")
+                return reply.get("result", {})
+            self.events.append(reply)
+
+    def open(self, url: str) -> None:
+        """Navigate and wait for the page's load event."""
+        seen = len(self.events)
+        self.call("Page.navigate", url=url)
+        deadline = time.monotonic() + self.timeout
+        while not any(e.get("method") == "Page.loadEventFired" for e in self.events[seen:]):
+            self.events.append(self._read_message(deadline))
+
+    def js(self, expression: str):
+        result = self.call("Runtime.evaluate", expression=expression, returnByValue=True, awaitPromise=True)
+        if "exceptionDetails" in result:
+            raise RuntimeError(f"{expression}: {result['exceptionDetails']}")
+        return result["result"].get("value")
+
+    def wait_for(self, expression: str, timeout: float = 20.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            value = self.js(expression)
+            if value:
+                return value
+            time.sleep(0.05)
+        raise TimeoutError(f"never true: {expression}")
+
+    def problems(self) -> list[str]:
+        """Console messages, uncaught exceptions and error log entries (failed loads) so far."""
+        out = []
+        for e in self.events:
+            method, params = e.get("method"), e.get("params", {})
+            if method == "Runtime.consoleAPICalled":
+                out.append(f"console.{params.get('type')}: {[a.get('value') for a in params.get('args', [])]}")
+            elif method == "Runtime.exceptionThrown":
+                out.append(f"exception: {params.get('exceptionDetails', {}).get('text')}")
+            elif method == "Log.entryAdded" and params.get("entry", {}).get("level") == "error":
+                out.append(f"log: {params['entry'].get('text')} {params['entry'].get('url', '')}")
+        return out
+
+    def close(self) -> None:
+        try:
+            self.call("Browser.close")
+        except (RuntimeError, TimeoutError, OSError):
+            pass
+        try:
+            self.process.wait(10)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait(10)
+        os.close(self._writer)
+        os.close(self._reader)
+
+
+def _run(mini_data, out: Path, agent: str) -> Path:
+    factory, navigator = builtin_agent(agent)
     evaluate(factory, load_split(mini_data, "val_unseen"), out, EvalConfig(navigator=navigator, rrt_iterations=300),
-             max_episodes=2, sct_cache=out / "sct_cache", progress=False, description="forward")
-    return write_report(out, mini_data, "val_unseen")
+             sct_cache=out.parent / "sct_cache", progress=False, description=agent)
+    return out
 
 
-def test_report_has_summary_and_one_section_per_episode(report):
-    page = report.read_text()
-    assert page.startswith("<!DOCTYPE html>") and "<script" not in page
-    assert page.count("<section") == 2 and "<h2>Summary</h2>" in page
-    images = re.findall(r'<img src="([^"]+)"', page)
-    assert len(images) == 2
-    for image in images:
-        assert not Path(image).is_absolute()
-        assert (report.parent / image).read_bytes()[:4] == b"\x89PNG"
+@pytest.fixture(scope="module")
+def runs(mini_data, tmp_path_factory):
+    """Run directories of the forward agent (fails every episode) and the CN oracle (solves them),
+    each with its report."""
+    root = tmp_path_factory.mktemp("report_runs")
+    out = {agent: _run(mini_data, root / agent, agent) for agent in ("forward", "oracle-cn")}
+    for run_dir in out.values():
+        write_report(run_dir, mini_data, "val_unseen")
+    return out
+
+
+@pytest.fixture(scope="module")
+def report(runs):
+    return runs["forward"] / "report" / "index.html"
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    chromium = Chromium(tmp_path_factory.mktemp("chromium_profile"))
+    yield chromium
+    chromium.close()
+
+
+def _data(path: Path, prefix: str) -> dict:
+    text = path.read_text()
+    assert text.startswith(prefix)
+    return json.loads(text[len(prefix):].rstrip().rstrip(";").rstrip(")"))
+
+
+def _set_control(browser, selector: str, value: str, event: str) -> None:
+    """Set a form control's value and fire the event a user's edit fires."""
+    browser.js(f"{{ const c = document.querySelector({json.dumps(selector)}); c.value = {json.dumps(value)}; "
+               f"c.dispatchEvent(new Event({json.dumps(event)})); }}")
+
+
+def _rows(browser) -> list[str]:
+    return browser.js("[...document.querySelectorAll('table.episodes tbody tr')].map(tr => tr.dataset.id)")
+
+
+def _column(browser, index: int) -> list[str]:
+    return browser.js(f"[...document.querySelectorAll('table.episodes tbody tr')].map(tr => tr.children[{index}].textContent)")
+
+
+def test_report_files_are_complete_and_linked_relatively(report, runs):
+    records = read_records(runs["forward"])
+    folder = report.parent
+    run = _data(folder / "data" / "run.js", "window.REPORT_RUN = ")
+    assert [row["id"] for row in run["episodes"]] == [str(r["episode_id"]) for r in records]
+    assert (folder / "episode.html").exists() and (folder / "assets" / "report.js").exists()
+    assert {p["file"] for p in run["plots"]} >= {"plots/ne_histogram.png", "plots/speed_histogram.png", "plots/eet_vs_t.png"}
+    for n, record in enumerate(records):
+        page = _data(folder / "data" / "episodes" / f"{n}.js", "reportEpisode(")
+        assert page["id"] == str(record["episode_id"]) and page["frames_rendered"]
+        assert len(page["waypoints"]) == len(record["waypoints"]) > 0
+        for step in page["waypoints"]:
+            assert (folder / step["frames"]).read_bytes()[:2] == b"\xff\xd8"   # a JPEG
+        for level in page["levels"]:
+            assert (folder / "maps" / level["image"]).read_bytes()[:4] == b"\x89PNG"
+    texts = [p.read_text() for p in folder.rglob("*") if p.suffix in (".js", ".html")]
+    assert not any(str(runs["forward"]) in t for t in texts), "the report names an absolute path"
 
 
 def test_report_renders_in_headless_chromium(report, tmp_path):
-    assert Path(CHROMIUM).exists(), "headless Chromium is missing: run `make chromium` (Debian package chromium)"
     result = subprocess.run(
         [CHROMIUM, *FLAGS, f"--user-data-dir={tmp_path / 'profile'}", "--dump-dom", report.as_uri()],
         capture_output=True, text=True, timeout=120,
     )
     assert result.returncode == 0, result.stderr[-2000:]
-    assert "<h2>Summary</h2>" in result.stdout and result.stdout.count("<section") == 2
+    assert "<h2>Summary</h2>" in result.stdout and result.stdout.count('<tr data-n="') == 6
     problems = [line for line in result.stderr.splitlines()
                 if "CONSOLE" in line or "Failed to load resource" in line or "Uncaught" in line]
     assert problems == []
+
+
+def test_episode_table_sorts_and_filters_after_clicks(report, runs, browser):
+    records = read_records(runs["oracle-cn"])
+    browser.open((runs["oracle-cn"] / "report" / "index.html").as_uri())
+    assert _rows(browser) == [str(r["episode_id"]) for r in records]
+    ne_column = 4
+    browser.js("document.querySelector('th[data-key=distance_to_goal]').click()")
+    ascending = [float(v) for v in _column(browser, ne_column)]
+    assert ascending == sorted(ascending) and len(ascending) == len(records)
+    browser.js("document.querySelector('th[data-key=distance_to_goal]').click()")
+    descending = [float(v) for v in _column(browser, ne_column)]
+    assert descending == sorted(ascending, reverse=True)
+    by_ne = sorted(records, key=lambda r: -r["metrics"]["distance_to_goal"])
+    assert _rows(browser) == [str(r["episode_id"]) for r in by_ne]
+
+    texts = [r["instruction"].lower() for r in records]
+    word = next(w for w in texts[0].split() if sum(w in t for t in texts) < len(texts))   # in some instructions only
+    _set_control(browser, "input[type=search]", word, "input")
+    expected = {str(r["episode_id"]) for r, t in zip(records, texts, strict=True) if word in t}
+    assert set(_rows(browser)) == expected and 0 < len(expected) < len(records)
+    _set_control(browser, "input[type=search]", "", "input")
+    _set_control(browser, "select[aria-label=outcome]", "failure", "change")
+    failures = {str(r["episode_id"]) for r in records if r["metrics"]["success"] == 0.0}
+    assert set(_rows(browser)) == failures and len(failures) < len(records)
+    _set_control(browser, "select[aria-label=outcome]", "success", "change")
+    assert set(_rows(browser)) == {str(r["episode_id"]) for r in records if r["metrics"]["success"] == 1.0}
+    assert "6 episodes" in browser.js("document.querySelector('.count').textContent")
+    assert browser.problems() == []
+
+
+def test_episode_table_pages(report, tmp_path, browser):
+    copy = tmp_path / "report"
+    shutil.copytree(report.parent, copy)
+    run_js = copy / "data" / "run.js"
+    run = _data(run_js, "window.REPORT_RUN = ")
+    run["page_size"] = 4
+    for row in run["episodes"][3:]:   # a second scene, for the scene filter
+        row["scene"] = "other/house.glb"
+    run_js.write_text("window.REPORT_RUN = " + json.dumps(run) + ";\n")
+    browser.open((copy / "index.html").as_uri())
+    assert len(_rows(browser)) == 4
+    browser.js("document.querySelector('button.next-page').click()")
+    assert len(_rows(browser)) == 2 and browser.js("document.querySelector('button.next-page').disabled")
+    assert browser.js("document.querySelector('.page-info').textContent") == "page 2 of 2"
+    _set_control(browser, "select[aria-label=scene]", "other/house.glb", "change")
+    assert _rows(browser) == [row["id"] for row in run["episodes"][3:]]
+    assert browser.problems() == []
+
+
+def test_episode_page_loads_with_map_frames_and_links(report, runs, browser):
+    records = read_records(runs["forward"])
+    browser.open(report.as_uri())
+    browser.js("document.querySelectorAll('table.episodes tbody tr')[1].click()")
+    browser.wait_for("location.pathname.endsWith('episode.html') && document.querySelectorAll('.waypoint img').length > 0")
+    assert browser.js("location.hash") == "#1"
+    assert str(records[1]["episode_id"]) in browser.js("document.getElementById('title').textContent")
+    browser.wait_for("[...document.querySelectorAll('.waypoint img, svg image')].every(i => i.complete !== false)")
+    sizes = browser.js("[...document.querySelectorAll('.waypoint img')].map(i => i.naturalWidth)")
+    assert len(sizes) == len(records[1]["waypoints"]) and all(w > 0 for w in sizes)
+    assert browser.js("document.querySelectorAll('svg polyline.agent-path').length") >= 1
+    assert browser.js("document.querySelectorAll('svg .waypoint-mark').length") == len(records[1]["waypoints"])
+    assert browser.js("document.querySelectorAll('svg .success-radius').length") == 1
+    assert browser.js("document.querySelectorAll('.strip .chosen').length") == len(records[1]["waypoints"])
+    browser.js("document.querySelector('#episode-nav a.next').click()")
+    browser.wait_for(f"document.getElementById('title').textContent.includes('Episode {records[2]['episode_id']}')")
+    browser.js("document.querySelector('#episode-nav a.prev').click()")
+    browser.wait_for(f"document.getElementById('title').textContent.includes('Episode {records[1]['episode_id']}')")
+    assert browser.problems() == []
+
+
+def test_comparison_page_has_the_table_plots_and_the_episode_diff(runs, browser, tmp_path):
+    index = write_comparison([runs["forward"], runs["oracle-cn"]], tmp_path / "compare")
+    solved = {str(r["episode_id"]) for r in read_records(runs["oracle-cn"]) if r["metrics"]["success"] == 1.0}
+    browser.open(index.as_uri())
+    assert browser.js("document.querySelectorAll('#compare-table tbody tr').length") == 2
+    header = browser.js("[...document.querySelectorAll('#compare-table th')].map(t => t.textContent)")
+    assert [h.split(" ")[0] for h in header] == ["run", "TL", "NE", "OS", "SR", "SPL", "EET", "SCT", "episodes"]
+    assert browser.js("document.querySelectorAll('#plot-grid img').length") >= 3
+    browser.wait_for("[...document.querySelectorAll('#plot-grid img')].every(i => i.complete && i.naturalWidth > 0)")
+    assert set(_rows(browser)) == solved and solved
+    links = browser.js("[...document.querySelectorAll('#diff-table a')].map(a => a.getAttribute('href'))")
+    assert links and not any(link.startswith(("/", "file:")) for link in links)
+    browser.js("document.querySelector('#diff-table a').click()")
+    browser.wait_for("location.pathname.endsWith('episode.html') && document.querySelectorAll('.waypoint').length > 0")
+    assert browser.problems() == []
+
+
+def test_a_copied_run_directory_keeps_a_working_report(runs, tmp_path, browser):
+    copy = tmp_path / "elsewhere" / "run"
+    shutil.copytree(runs["oracle-cn"], copy)
+    browser.open((copy / "report" / "episode.html").as_uri() + "#0")
+    browser.wait_for("document.querySelectorAll('.waypoint img').length > 0")
+    browser.wait_for("[...document.querySelectorAll('.waypoint img')].every(i => i.complete && i.naturalWidth > 0)")
+    assert re.search(r"Episode \S+", browser.js("document.getElementById('title').textContent"))
+    assert browser.problems() == []
