@@ -241,6 +241,13 @@ def test_robot_fit_refuses_timings_that_give_no_motion_model(tmp_path, rows, wor
     assert not out.exists()
 
 
+def test_robot_fit_accepts_exact_timings_through_the_origin(tmp_path):
+    rows = [("rotate", a, 0.1 * a) for a in (10, 20, 30)] + [("translate", x, 4.0 * x) for x in (1.0, 2.0)]
+    assert_ok(invoke("robot", "fit", _timings(tmp_path, rows), "--out", tmp_path / "bot.yaml"))
+    model = MotionModel.load(tmp_path / "bot.yaml")
+    assert model.rotate_constant == 0.0 and model.translate_constant == 0.0
+
+
 def test_bad_robot_profiles_are_refused_before_anything_runs(tiny_dir, tmp_path):
     profile = tmp_path / "bot.yaml"
     profile.write_text("rotation: {quadratic: 0.0, linear: 0.1, constant: 2.0}\ntranslation: {linear: -4.2, constant: 0.3}\n")

@@ -26,6 +26,8 @@ from waypoint_vln.fileio import DataFileError, atomic_write_text
 ZERO_TOLERANCE = 1e-6
 """Angles (degrees) and distances (metres) at or below this are no motion and cost 0 s."""
 
+ROUNDING_SECONDS = 1e-9
+"""Fitted constants within this of 0 (seconds) are rounding and set to 0."""
 MAX_TURN_DEG = 360.0
 """Largest rotation a profile must time sensibly (degrees; merged discrete turns can exceed 180)."""
 
@@ -246,6 +248,8 @@ def fit(rows: Sequence[tuple[str, float, float]], name: str = "fitted", source: 
     tra_design = np.stack([tra[:, 0], np.ones(len(tra))], axis=1)
     (a2, a1, a0), *_ = np.linalg.lstsq(rot_design, rot[:, 1], rcond=None)
     (b1, b0), *_ = np.linalg.lstsq(tra_design, tra[:, 1], rcond=None)
+    # timings through the origin fit constants of about -1e-16 s: rounding, not a negative time
+    a0, b0 = (0.0 if -ROUNDING_SECONDS < c < 0 else c for c in (a0, b0))
     try:
         model = MotionModel(name, float(a2), float(a1), float(a0), float(b1), float(b0),
                             description=f"least-squares fit of {source}")
