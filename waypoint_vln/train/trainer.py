@@ -103,7 +103,7 @@ class Trainer(ABC):
         self.policy = build_policy(cfg.model, self.train_split).to(ctx.device)
         if cfg.train.init_checkpoint:
             source = cfg.train.init_checkpoint
-            self.policy.load_weights(Checkpoint.read(source, map_location=ctx.device), source)
+            self.policy.load_weights(Checkpoint.read(source), source)
         self.logger = ScalarLogger(self.out_dir, enabled=ctx.is_main)
         self.best: dict[str, float] = {"spl": -1.0, "success": 0.0, "step": -1}
         self._eval_envs: list | None = None
@@ -168,7 +168,8 @@ class Trainer(ABC):
 
     def load(self, path: Path) -> None:
         """Continue the run saved at `path` (same config except `resume.RESUME_TOLERATED`, same kind)."""
-        ckpt = Checkpoint.read(path, map_location=self.device)
+        ckpt = Checkpoint.read(path)  # on the CPU: RNG states must stay CPU tensors; weights and
+        # optimiser state are copied to the parameters' device when loaded
         check_resume_config(ckpt.experiment, to_dict(self.cfg), path)
         if ckpt.trainer != self.kind:
             raise ConfigError(f"{path}: written by the {ckpt.trainer!r} trainer, cannot resume it with "
