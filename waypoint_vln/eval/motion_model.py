@@ -249,7 +249,7 @@ def fit(rows: Sequence[tuple[str, float, float]], name: str = "fitted", source: 
     (a2, a1, a0), *_ = np.linalg.lstsq(rot_design, rot[:, 1], rcond=None)
     (b1, b0), *_ = np.linalg.lstsq(tra_design, tra[:, 1], rcond=None)
     # timings through the origin fit constants of about -1e-16 s: rounding, not a negative time
-    a0, b0 = (0.0 if -ROUNDING_SECONDS < c < 0 else c for c in (a0, b0))
+    a0, b0 = (0.0 if abs(c) < ROUNDING_SECONDS else c for c in (a0, b0))
     try:
         model = MotionModel(name, float(a2), float(a1), float(a0), float(b1), float(b0),
                             description=f"least-squares fit of {source}")
