@@ -98,3 +98,11 @@ def test_sigterm_during_start_up_exits_cleanly(tiny_dir, config_file, tmp_path, 
     assert loaded and result.exit_code == 0, result.output
     assert "Traceback" not in result.output and "stopped by SIGTERM" in result.output
     assert signal.getsignal(signal.SIGTERM) == before   # the command leaves no handler behind
+
+
+def test_an_empty_split_is_refused_naming_it(broken_copy, config_file, tmp_path):
+    data = broken_copy(lambda raw: raw.update(episodes=[]), split="train")
+    (data / "train" / "train_gt.json.gz").unlink(missing_ok=True)
+    out = tmp_path / "run"
+    assert_clean_error(train(config_file, data, out), "train.json.gz", "'episodes'", "no episodes")
+    assert not out.exists()

@@ -53,11 +53,14 @@ def check_runnable(cfg) -> None:
     """Refuse (first problem as an `EpisodeFormatError`) a training or evaluation split with an
     invalid episode, a missing scene, or an episode that cannot run on its scene (start or goal
     off the walkable surface, goal unreachable: `data.placement`)."""
-    from waypoint_vln.data.episodes import load_split, raise_first, split_paths
+    from waypoint_vln.data.episodes import EpisodeFormatError, load_split, raise_first, split_paths
     from waypoint_vln.data.placement import unrunnable_episodes
 
     for name in dict.fromkeys((cfg.train.split, cfg.train.eval_split)):
-        raise_first(unrunnable_episodes(load_split(cfg.data_dir, name), cfg.sim), split_paths(cfg.data_dir, name)[0])
+        split, file = load_split(cfg.data_dir, name), split_paths(cfg.data_dir, name)[0]
+        if not split.episodes:
+            raise EpisodeFormatError(file, None, "episodes", "no episodes: the trainer needs at least one")
+        raise_first(unrunnable_episodes(split, cfg.sim), file)
 
 
 class StopTraining(BaseException):
