@@ -16,3 +16,4 @@ def test_bench_eval_quick(tmp_path, monkeypatch):
     assert result["oracle_cn_episodes_per_s"] > 0 and result["rrt_star_s_per_episode"] > 0
     assert math.isfinite(result["rrt_star_T_s_mean"]) and result["rrt_star_T_ratio_at_1000"] >= 1.0
     assert (tmp_path / result["rrt_convergence_plot"]).read_bytes()[:4] == b"\x89PNG"
+    assert result["report_300_episodes_s"] > 0

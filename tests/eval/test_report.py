@@ -307,3 +307,23 @@ def test_a_copied_run_directory_keeps_a_working_report(runs, tmp_path, browser):
     browser.wait_for("[...document.querySelectorAll('.waypoint img')].every(i => i.complete && i.naturalWidth > 0)")
     assert re.search(r"Episode \S+", browser.js("document.getElementById('title').textContent"))
     assert browser.problems() == []
+
+
+def test_eval_cli_writes_the_report_and_the_comparison_page(mini_data, tmp_path):
+    from typer.testing import CliRunner
+
+    from waypoint_vln.cli import app
+
+    runner = CliRunner()
+    out = tmp_path / "fwd"
+    args = ["eval", "--agent", "forward", "--data", str(mini_data), "--out", str(out), "--max-episodes", "2", "--no-sct",
+            "--sct-cache", str(tmp_path / "cache"), "--report", "--report-frames", "1", "--report-frames-of", "failures"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    pages = [_data(out / "report" / "data" / "episodes" / f"{n}.js", "reportEpisode(") for n in range(2)]
+    assert [p["frames_rendered"] for p in pages] == [True, False] and "--report-frames" in pages[1]["frames_reason"]
+    compared = runner.invoke(app, ["eval", "--compare", str(out), str(out), "--out", str(tmp_path / "cmp")])
+    assert compared.exit_code == 0, compared.output
+    assert (tmp_path / "cmp" / "index.html").exists() and (tmp_path / "cmp" / "data" / "compare.js").exists()
+    bad = runner.invoke(app, [*args[:5], "--out", str(tmp_path / "other"), "--report", "--report-frames-of", "some"])
+    assert bad.exit_code != 0 and "--report-frames-of some" in bad.output and not (tmp_path / "other").exists()

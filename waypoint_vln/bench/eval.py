@@ -9,10 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from waypoint_vln.data.benchmark import generate_benchmark
+from waypoint_vln.data.benchmark import Profile, generate_benchmark
 from waypoint_vln.data.episodes import load_split
 from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate
 from waypoint_vln.eval.motion_model import MotionModel
+from waypoint_vln.eval.report import write_report
 from waypoint_vln.eval.sct import RRTStarConfig, plan_episode, plot_convergence
 from waypoint_vln.sim.simulator import Simulator
 
@@ -20,6 +21,9 @@ CONVERGENCE_PLOT = Path("bench_results") / "eval_rrt_convergence.png"
 """Where the RRT* convergence plot (T against iterations, a few episodes) is written."""
 
 CHECKPOINTS = (100, 250, 500, 1000, 1500)
+REPORT_PROFILE = Profile("report-bench", train_scenes=0, val_unseen_scenes=1, test_scenes=0, train_paths=0,
+                         val_seen_paths=0, val_unseen_paths=100, test_paths=0)
+"""One house, 100 paths x 3 instructions = 300 val_unseen episodes: the report benchmark's run."""
 
 
 def run(quick: bool = False) -> dict:
@@ -63,4 +67,13 @@ def run(quick: bool = False) -> dict:
         for k in CHECKPOINTS[:-1]:
             result[f"rrt_star_T_ratio_at_{k}"] = float(np.mean([c[k - 1] / c[-1] for c in curves.values()]))
         result["rrt_convergence_plot"] = str(plot_convergence(curves, CONVERGENCE_PLOT))
+
+        # the HTML report of 300 episodes (one house, CN oracle), frames of every waypoint included
+        report_data = Path(tmp) / "report_bench"
+        generate_benchmark(report_data, REPORT_PROFILE, seed=0, workers=2)
+        report_run = Path(tmp) / "run_report"
+        evaluate(factory, load_split(report_data, "val_unseen"), report_run, config, workers=2, progress=False)
+        started = time.perf_counter()
+        write_report(report_run, report_data, "val_unseen", frame_episodes=None)
+        result["report_300_episodes_s"] = time.perf_counter() - started
     return result

@@ -24,14 +24,17 @@ def register(app: typer.Typer) -> None:
         split: Annotated[str, typer.Option(help="Split to evaluate.")] = "val_unseen",
         workers: Annotated[int, typer.Option(min=1, help="Worker processes (results do not depend on it).")] = 1,
         out: Annotated[Path, typer.Option(help="Run directory to write.")] = None,
-        report: Annotated[bool, typer.Option("--report", help="Also write <out>/report/index.html with per-episode maps.")] = False,
+        report: Annotated[bool, typer.Option("--report", help="Also write <out>/report/: episode browser, episode pages, plots (docs/report.md).")] = False,
+        report_frames: Annotated[int, typer.Option(min=0, help="With --report: episodes that get the 12 frames of each waypoint (0: none).")] = 300,
+        report_frames_of: Annotated[str, typer.Option(help="With --report: frames for 'all' episodes or only 'failures' (the first --report-frames of them).")] = "all",
+        serve: Annotated[bool, typer.Option("--serve", help="After --report / --compare, serve the page on http://127.0.0.1:8000 until Ctrl-C (standard library http.server).")] = False,
         robot: Annotated[str, typer.Option(help="Motion model for EET/SCT: built-in profile name or YAML file.")] = "locobot-movebase",
         max_episodes: Annotated[int, typer.Option(min=1, help="Evaluate only the first K episodes.")] = None,
         dtw: Annotated[str, typer.Option(help="nDTW method: exact or fastdtw (VLN-CE's approximation).")] = "exact",
         sct: Annotated[bool, typer.Option("--sct/--no-sct", help="Compute T by RRT* and SCT.")] = True,
         rrt_iterations: Annotated[int, typer.Option(min=1, help="RRT* iterations per episode.")] = 1500,
         sct_cache: Annotated[Path, typer.Option(help="Folder caching RRT* times (default <data>/sct_cache, or <out>/sct_cache if not writable).")] = None,
-        compare: Annotated[bool, typer.Option("--compare", help="Print a side-by-side table of the RUNS directories and exit.")] = False,
+        compare: Annotated[bool, typer.Option("--compare", help="Print a side-by-side table of the RUNS directories and write its HTML page to --out (default <RUN1>/report/compare/).")] = False,
         overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the results of an earlier run in --out (its report included).")] = False,
         resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted run in --out (same options): finished episodes are kept.")] = False,
     ) -> None:
@@ -45,6 +48,12 @@ def register(app: typer.Typer) -> None:
             if not runs:
                 raise typer.BadParameter("give the run directories to compare, e.g. `eval --compare RUN1 RUN2`")
             console.print(compare_runs(runs), markup=False)
+            from waypoint_vln.eval.report import serve_folder, write_comparison
+
+            page = write_comparison(runs, out)
+            console.print(f"comparison page: {page}")
+            if serve:
+                serve_folder(page.parent, lambda url: console.print(f"serving {url} (Ctrl-C stops)"))
             return
         if runs:
             raise typer.BadParameter("run directories are only accepted with --compare")
@@ -53,18 +62,29 @@ def register(app: typer.Typer) -> None:
         if overwrite and resume:
             raise typer.BadParameter("give --overwrite or --resume, not both")
         existing = "overwrite" if overwrite else "resume" if resume else "new"
+        from waypoint_vln.eval.report import FRAMES_OF
+
+        if report_frames_of not in FRAMES_OF:
+            raise typer.BadParameter(f"--report-frames-of {report_frames_of}: expected one of {', '.join(FRAMES_OF)}")
+        if serve and not report:
+            raise typer.BadParameter("--serve serves the report: give --report too (or use --compare RUN...)")
         summary = _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes, dtw, sct,
                             rrt_iterations, sct_cache, existing)
         for episode_id, reason in summary["skipped"].items():
             typer.echo(f"skipped episode {episode_id}: {reason}", err=True)
+        index = None
         if report:
             from waypoint_vln.eval.report import write_report
 
-            index = write_report(out, data, split, progress=True)
+            index = write_report(out, data, split, frame_episodes=report_frames, frames_of=report_frames_of, progress=True)
             console.print(f"report: {index}")
         console.print(compare_runs([out]), markup=False)
         skipped = f" ({summary['num_skipped']} skipped: summary.json lists them)" if summary["num_skipped"] else ""
         console.print(f"{summary['num_episodes']} episodes{skipped} -> {out}")
+        if serve and index is not None:
+            from waypoint_vln.eval.report import serve_folder
+
+            serve_folder(index.parent, lambda url: console.print(f"serving {url} (Ctrl-C stops)"))
 
 
 def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes, dtw, sct, rrt_iterations, sct_cache,

@@ -27,10 +27,22 @@ from pathlib import Path
 
 from waypoint_vln.eval.evaluator import METRICS, read_records
 from waypoint_vln.eval.motion_model import MotionModel
-from waypoint_vln.eval.report_data import (PAPER_TABLE, TABLE_COLUMNS, command_list, summary_rows, table_row,
-                                           waypoint_steps, xz)
+from waypoint_vln.eval.report_data import (
+    PAPER_TABLE,
+    TABLE_COLUMNS,
+    command_list,
+    summary_rows,
+    table_row,
+    waypoint_steps,
+    xz,
+)
 from waypoint_vln.eval.report_plots import write_plots
-from waypoint_vln.eval.report_scenes import PANORAMA_ORDER, FrameRenderer, draw_floor_maps, point_levels, scene_levels
+from waypoint_vln.eval.report_scenes import (
+    PANORAMA_ORDER,
+    FrameRenderer,
+    draw_floor_maps,
+    point_levels,
+)
 from waypoint_vln.eval.run_dir import RUN_FILE
 from waypoint_vln.fileio import read_json
 from waypoint_vln.task import SUCCESS_DISTANCE
@@ -325,3 +337,22 @@ def write_comparison(run_dirs: Sequence[str | Path], out_dir: str | Path | None 
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     _swap_in(staging, out_dir)
     return out_dir / "index.html"
+
+
+SERVE_PORT = 8000
+
+
+def serve_folder(folder: str | Path, announce, port: int = SERVE_PORT) -> None:
+    """Serve `folder` on http://127.0.0.1:<port>/ (standard library http.server) until Ctrl-C,
+    after calling `announce(url)`; the pages need no server, this only helps browsers that
+    restrict pages opened from disk."""
+    import functools
+    from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
+
+    handler = functools.partial(SimpleHTTPRequestHandler, directory=str(folder))
+    with ThreadingHTTPServer(("127.0.0.1", port), handler) as server:
+        announce(f"http://127.0.0.1:{server.server_address[1]}/")
+        try:
+            server.serve_forever()
+        except KeyboardInterrupt:
+            pass

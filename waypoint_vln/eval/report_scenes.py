@@ -7,6 +7,8 @@ edge to edge over `extent` = [x0, z0, width, height] world metres (x to the righ
 i.e. -z up as every map of the project), `PIXELS_PER_METRE` pixels per metre, so the episode page
 overlays paths in world coordinates (an SVG whose viewBox is the extent).
 
+Both write plain files: they go into the report's staging folder, swapped in when complete.
+
 Frame strips (`FrameRenderer.strip`): one JPEG per waypoint, the 12 RGB frames in a row above
 the 12 depth frames (grey = depth / depth_max, white at `SimConfig.depth_max` metres or beyond),
 columns in `PANORAMA_ORDER`: the frame behind the agent at the left edge, the frame ahead in the
@@ -21,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 
-from waypoint_vln.fileio import atomic_write_bytes
 from waypoint_vln.geometry import NUM_FRAMES
 
 PIXELS_PER_METRE = 40
@@ -88,7 +89,8 @@ def draw_floor_maps(scene, grid, out_dir: str | Path, stem: str) -> list[dict]:
         fig.savefig(buffer, format="png", dpi=dpi)
         plt.close(fig)
         name = f"{stem}_L{level}.png"
-        atomic_write_bytes(Path(out_dir) / name, buffer.getvalue())
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        (Path(out_dir) / name).write_bytes(buffer.getvalue())
         out.append({"level": int(level), "floor_y": round(float(floor_y), 3), "image": name, "extent": extent})
     return out
 
@@ -117,7 +119,10 @@ class FrameRenderer:
         grey = np.repeat(np.round(255 * depth).astype(np.uint8)[..., None], 3, axis=2)
         buffer = io.BytesIO()
         Image.fromarray(np.concatenate([rgb, grey], axis=0)).save(buffer, format="JPEG", quality=FRAME_JPEG_QUALITY)
-        return atomic_write_bytes(out_path, buffer.getvalue())
+        out_path = Path(out_path)   # a file of the report's staging folder: no fsync per frame
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        out_path.write_bytes(buffer.getvalue())
+        return out_path
 
     def close(self) -> None:
         self.renderer.close()
