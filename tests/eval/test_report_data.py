@@ -9,7 +9,12 @@ from waypoint_vln.data.episodes import load_split
 from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate, read_records
 from waypoint_vln.eval.motion_model import MotionModel
 from waypoint_vln.eval.report import ReportError, _frame_indices
-from waypoint_vln.eval.report_data import phase_distances, speeds_cm_per_s, table_row, waypoint_steps
+from waypoint_vln.eval.report_data import (
+    phase_distances,
+    speeds_cm_per_s,
+    table_row,
+    waypoint_steps,
+)
 from waypoint_vln.eval.report_plots import write_plots
 from waypoint_vln.eval.report_scenes import PANORAMA_ORDER, point_levels, scene_levels
 
