@@ -311,3 +311,23 @@ def test_an_episode_failing_on_its_data_is_skipped_not_fatal(tiny_dir, tmp_path)
     assert summary["num_episodes"] == len(split.episodes) - 1
     assert summary["skipped"] == {str(bad): f"ValueError: episode {bad}: cannot be played"}
     assert str(bad) not in records_by_id(tmp_path / "run")
+
+
+def test_programmatic_splits_cannot_reach_scenes_outside_the_data_dir(tiny_dir, tmp_path):
+    import dataclasses
+
+    from waypoint_vln.env.base import EnvConfig
+    from waypoint_vln.env.waypoint_env import WaypointNavEnv
+
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "evil.glb").write_bytes(next((tiny_dir / "scenes").rglob("*.glb")).read_bytes())
+    split = load_split(tiny_dir, SPLIT)
+    evil = [dataclasses.replace(e, scene_id=str(outside / "evil.glb")) for e in split.episodes[:2]]
+    with pytest.raises(ValueError, match="no episode could be evaluated.*absolute"):
+        evaluate(builtin_agent("forward")[0], dataclasses.replace(split, episodes=evil), tmp_path / "run",
+                 EvalConfig(compute_sct=False), progress=False)
+    env = WaypointNavEnv(EnvConfig(render=False), evil, split.scenes_dir)
+    with pytest.raises(ValueError, match="scene_id"):
+        env.reset(options={"episode_id": evil[0].episode_id})
+    assert [p.name for p in outside.iterdir()] == ["evil.glb"] and not (tmp_path / "run").exists()

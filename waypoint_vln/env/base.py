@@ -23,6 +23,7 @@ import gymnasium
 import numpy as np
 
 from waypoint_vln import seeding
+from waypoint_vln.data.episodes import scene_file
 from waypoint_vln.env.map_view import top_down_picture
 from waypoint_vln.env.records import Trajectory
 from waypoint_vln.env.spaces import observation_space
@@ -181,7 +182,7 @@ class NavEnvBase(gymnasium.Env):
                         f"{self.config.rgb_size}/{self.config.depth_size}; build both with the same sizes"
                     )
             else:
-                path = self._scenes_dir / scene_id
+                path = scene_file(self._scenes_dir, scene_id)   # refuses ids that leave scenes_dir
                 if not path.exists():
                     raise FileNotFoundError(f"{path}: scene of episode scene_id {scene_id!r} not found under {self._scenes_dir}")
                 sim_config = replace(self._sim_config or SimConfig(), rgb_size=self.config.rgb_size, depth_size=self.config.depth_size,
