@@ -327,3 +327,55 @@ def test_eval_cli_writes_the_report_and_the_comparison_page(mini_data, tmp_path)
     assert (tmp_path / "cmp" / "index.html").exists() and (tmp_path / "cmp" / "data" / "compare.js").exists()
     bad = runner.invoke(app, [*args[:5], "--out", str(tmp_path / "other"), "--report", "--report-frames-of", "some"])
     assert bad.exit_code != 0 and "--report-frames-of some" in bad.output and not (tmp_path / "other").exists()
+
+
+@pytest.fixture(scope="module")
+def trained_runs(mini_data, tmp_path_factory):
+    """{navigator: run directory} of a small randomly initialised WPN D/C checkpoint (32 px frames,
+    at most 6 waypoints) on 2 episodes, reported with its attention."""
+    import torch
+
+    from waypoint_vln.agents.policy import policy_agent_factory
+    from waypoint_vln.models.wpn import ModelConfig, WaypointPolicy
+
+    root = tmp_path_factory.mktemp("trained")
+    split = load_split(mini_data, "val_unseen")
+    torch.manual_seed(0)
+    config = ModelConfig(rgb_size=32, depth_size=32, distance="discrete", compact_channels=[4, 8, 8], hidden_size=32,
+                         instruction_hidden_size=8, attention_size=16, rgb_feature_size=8, depth_feature_size=8,
+                         summary_size=8, context_size=8)
+    checkpoint = WaypointPolicy(config, torch.randn(len(split.vocab.words), 50)).save(root / "wpn.pt")
+    out = {}
+    for navigator in ("cn", "dn"):
+        factory = policy_agent_factory(checkpoint, navigator)
+        run = root / navigator
+        evaluate(factory, split, run, EvalConfig(navigator=navigator, rgb_size=32, depth_size=32, max_waypoint_steps=6, compute_sct=False),
+                 max_episodes=2, progress=False, description=f"wpn {navigator}")
+        write_report(run, mini_data, "val_unseen", attention_agent=factory)
+        out[navigator] = run
+    return out
+
+
+def test_trained_agents_get_attention_on_their_pages(trained_runs):
+    for navigator, run in trained_runs.items():
+        records = read_records(run)
+        for n, record in enumerate(records):
+            page = _data(run / "report" / "data" / "episodes" / f"{n}.js", "reportEpisode(")
+            assert page["has_attention"] and page["frames_rendered"], navigator
+            assert page["tokens"] and all(t in record["instruction"].lower() for t in page["tokens"])
+            assert len(page["waypoints"]) == len(record["waypoints"]) > 0
+            for step in page["waypoints"]:
+                assert len(step["instruction_attention"]) == len(page["tokens"])
+                assert sum(step["instruction_attention"]) == pytest.approx(1.0, abs=1e-3)
+                assert len(step["pano_attention"]) == 12 and sum(step["pano_attention"]) == pytest.approx(1.0, abs=1e-3)
+
+
+def test_the_episode_page_shades_words_by_attention(trained_runs, browser):
+    browser.open((trained_runs["cn"] / "report" / "episode.html").as_uri() + "#1")
+    browser.wait_for("document.querySelectorAll('.waypoint img').length > 0")
+    shaded = "[...document.querySelectorAll('#instruction span.word')].filter(s => s.style.background).length"
+    assert browser.js(shaded) > 0
+    browser.js("document.querySelectorAll('.waypoint')[1].dispatchEvent(new Event('mouseenter'))")
+    assert browser.js("document.querySelectorAll('.waypoint')[1].classList.contains('active')")
+    assert browser.js("document.querySelectorAll('.pano-attention').length") == browser.js("document.querySelectorAll('.strip').length") > 0
+    assert browser.problems() == []

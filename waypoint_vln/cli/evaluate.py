@@ -27,6 +27,7 @@ def register(app: typer.Typer) -> None:
         report: Annotated[bool, typer.Option("--report", help="Also write <out>/report/: episode browser, episode pages, plots (docs/report.md).")] = False,
         report_frames: Annotated[int, typer.Option(min=0, help="With --report: episodes that get the 12 frames of each waypoint (0: none).")] = 300,
         report_frames_of: Annotated[str, typer.Option(help="With --report: frames for 'all' episodes or only 'failures' (the first --report-frames of them).")] = "all",
+        report_attention: Annotated[bool, typer.Option("--report-attention", help="With --report and --checkpoint: show the model's instruction and pano attention per waypoint (replays the episodes with frames).")] = False,
         serve: Annotated[bool, typer.Option("--serve", help="After --report / --compare, serve the page on http://127.0.0.1:8000 until Ctrl-C (standard library http.server).")] = False,
         robot: Annotated[str, typer.Option(help="Motion model for EET/SCT: built-in profile name or YAML file.")] = "locobot-movebase",
         max_episodes: Annotated[int, typer.Option(min=1, help="Evaluate only the first K episodes.")] = None,
@@ -66,6 +67,8 @@ def register(app: typer.Typer) -> None:
 
         if report_frames_of not in FRAMES_OF:
             raise typer.BadParameter(f"--report-frames-of {report_frames_of}: expected one of {', '.join(FRAMES_OF)}")
+        if report_attention and (not report or checkpoint is None):
+            raise typer.BadParameter("--report-attention shows a trained model's attention: give --report and --checkpoint")
         if serve and not report:
             raise typer.BadParameter("--serve serves the report: give --report too (or use --compare RUN...)")
         summary = _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes, dtw, sct,
@@ -76,7 +79,13 @@ def register(app: typer.Typer) -> None:
         if report:
             from waypoint_vln.eval.report import write_report
 
-            index = write_report(out, data, split, frame_episodes=report_frames, frames_of=report_frames_of, progress=True)
+            attention_agent = None
+            if report_attention:
+                from waypoint_vln.agents.policy import policy_agent_factory
+
+                attention_agent = policy_agent_factory(checkpoint, navigator or "cn", instruction)
+            index = write_report(out, data, split, frame_episodes=report_frames, frames_of=report_frames_of,
+                                 attention_agent=attention_agent, progress=True)
             console.print(f"report: {index}")
         console.print(compare_runs([out]), markup=False)
         skipped = f" ({summary['num_skipped']} skipped: summary.json lists them)" if summary["num_skipped"] else ""

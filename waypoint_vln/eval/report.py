@@ -22,11 +22,13 @@ import json
 import os
 import re
 import shutil
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from waypoint_vln.eval.evaluator import METRICS, read_records
 from waypoint_vln.eval.motion_model import MotionModel
+from waypoint_vln.eval.report_attention import AttentionUnavailable, record_attention
 from waypoint_vln.eval.report_data import (
     PAPER_TABLE,
     TABLE_COLUMNS,
@@ -120,7 +122,7 @@ def _frame_indices(records: Sequence[dict], frame_episodes: int | None, frames_o
 
 
 def _episode_page(n: int, record: dict, episode, reference, floors: list[dict], model: MotionModel,
-                  success_distance: float) -> dict:
+                  success_distance: float, attention: dict | None) -> dict:
     levels = [(f["level"], f["floor_y"]) for f in floors]
     steps = waypoint_steps(record, model)
     page = {
@@ -131,13 +133,13 @@ def _episode_page(n: int, record: dict, episode, reference, floors: list[dict], 
         "levels": floors, "positions": xz(record["positions"]), "reference": xz(reference),
         "goal": None if episode.goal_position is None else xz([episode.goal_position])[0], "radius": success_distance,
         "waypoints": steps, "commands": None if record.get("waypoints") else command_list(record.get("commands", []), model),
-        "has_attention": any("attention" in w for w in record.get("waypoints", [])),
+        "has_attention": attention is not None,
         "frames_rendered": False, "frames_reason": "",
     }
-    for step, w in zip(steps, record.get("waypoints", []), strict=True):
-        if "attention" in w:
-            step["instruction_attention"] = w["attention"].get("instruction")
-            step["pano_attention"] = w["attention"].get("pano")
+    if attention is not None:
+        page["tokens"] = attention["tokens"]
+        for step, weights in zip(steps, attention["steps"], strict=False):
+            step["instruction_attention"], step["pano_attention"] = weights["instruction"], weights["pano"]
     if len(levels) > 1:
         page["position_levels"] = point_levels(levels, record["positions"])
         page["reference_level"] = point_levels(levels, reference[:1])[0] if len(reference) else 0
@@ -149,13 +151,16 @@ def _episode_page(n: int, record: dict, episode, reference, floors: list[dict], 
 
 
 def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, frame_episodes: int | None = DEFAULT_FRAME_EPISODES,
-                 frames_of: str = "all", frame_size: int | None = None, progress: bool = False) -> Path:
+                 frames_of: str = "all", frame_size: int | None = None, attention_agent: Callable[[], Any] | None = None,
+                 progress: bool = False) -> Path:
     """Write `run_dir/report/` (module docstring) and return the path of its `index.html`.
 
     data_dir / split_name: the dataset the run evaluated (scenes, goals, reference paths);
     frame_episodes: episodes that get frame strips (None: all, 0: none), chosen among all
     episodes or only the failures (`frames_of`), in split order; frame_size: pixels per frame side
-    (default: the run's rgb_size, at most `MAX_FRAME_SIZE`); progress: a progress bar.
+    (default: the run's rgb_size, at most `MAX_FRAME_SIZE`); attention_agent: the factory of the
+    run's trained agent, to show its attention on the pages of the episodes with frames
+    (`eval.report_attention`: the episodes are replayed); progress: a progress bar.
     """
     from waypoint_vln.data.episodes import load_split
     from waypoint_vln.progress import ProgressBar
@@ -186,6 +191,13 @@ def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, fra
 
     final = run_dir / REPORT_DIR
     staging = _stage(final)
+    attention: dict[str, dict] = {}
+    if attention_agent is not None:
+        try:
+            attention = record_attention(attention_agent, split, [records[n] for n in sorted(with_frames)], config,
+                                         staging / "attention_replay")
+        except AttentionUnavailable as e:
+            raise ReportError(str(e)) from e
     by_scene: dict[str, list[int]] = {}
     for n, record in enumerate(records):
         by_scene.setdefault(episodes[str(record["episode_id"])].scene_id, []).append(n)
@@ -201,7 +213,8 @@ def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, fra
                     episode = episodes[str(record["episode_id"])]
                     truth = split.ground_truth.get(str(record["episode_id"]))
                     reference = truth.locations if truth is not None else episode.reference_path
-                    page = _episode_page(n, record, episode, reference, floors, model, success_distance)
+                    page = _episode_page(n, record, episode, reference, floors, model, success_distance,
+                                         attention.get(str(record["episode_id"])))
                     _add_frames(page, record, renderer if n in with_frames else None, staging, frame_episodes, frames_of)
                     rows[n]["frames"] = page["frames_rendered"]
                     _write(staging / "data" / "episodes" / f"{n}.js", _js_call("reportEpisode", page))

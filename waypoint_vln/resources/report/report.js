@@ -243,7 +243,8 @@
     const spans = words.map(w => el("span", { class: "word", text: w }));
     instruction.replaceChildren(...spans.flatMap((s, i) => (i ? [" ", s] : [s])));
     document.getElementById("attention-note").textContent = d.has_attention
-      ? "Words are shaded by the instruction attention of the waypoint under the pointer (darker = more weight; weights of a step sum to 1)."
+      ? "Words are shaded by the instruction attention of the waypoint under the pointer (darker = more weight, relative to the step's largest; " +
+        "the bar under each strip is the pano attention over the 12 frames). Recorded by replaying the episode with the run's model."
       : "";
     function shade(weights) {
       const top = weights ? Math.max(...weights, 1e-9) : 1;
@@ -355,6 +356,8 @@
       card.addEventListener("mouseleave", () => { card.classList.remove("active"); });
       box.append(card);
     }
+    const first = box.querySelector(".waypoint");
+    if (first && d.has_attention) first.dispatchEvent(new Event("mouseenter"));   // show step 1's attention at first
     if (d.commands) box.append(el("div", { class: "waypoint" }, el("div", { class: "commands", text: cmdText(d.commands) })));
     const stop = d.stopped ? "The agent called STOP." : "The agent did not call STOP (step limit).";
     box.append(el("p", { class: "note", text: `${stop} EET ${fmt(d.eet, "s")} s over ${d.num_commands} motion commands.` }));
