@@ -80,8 +80,10 @@ class EvalConfig:
     agent was trained with."""
     depth_size: int = EnvConfig.depth_size
     """Side of each depth frame (pixels; default: `EnvConfig`'s, 48)."""
-    max_waypoint_steps: int = 200
-    max_lowlevel_steps: int = 500
+    max_waypoint_steps: int = EnvConfig.max_waypoint_steps
+    """Waypoint steps per episode before truncation (default: `EnvConfig`'s, 200)."""
+    max_lowlevel_steps: int = EnvConfig.max_lowlevel_steps
+    """Low-level actions per episode before truncation (default: `EnvConfig`'s, 500)."""
     success_distance: float = SUCCESS_DISTANCE
     """Success radius (metres; default `waypoint_vln.task.SUCCESS_DISTANCE`, VLN-CE's 3.0). The env's
     success, SR / SPL / SDTW, nDTW's normaliser and the RRT* goal region all use it; `summary.json`
