@@ -35,8 +35,6 @@ def test_check_passes_the_intact_benchmark(tiny_dir):
     (lambda e: e["info"].update(geodesic_distance=-2.0), "info.geodesic_distance", "> 0"),
     (lambda e: e.update(reference_path=e["reference_path"][:1]), "reference_path", "one point"),
     (lambda e: e["goals"][0].update(position=list(e["start_position"])), "goals[0].position", "coincides"),
-    (lambda e: e["reference_path"][-1].__setitem__(0, e["reference_path"][-1][0] + 5), "reference_path", "ends"),
-    (lambda e: e["reference_path"][0].__setitem__(2, e["reference_path"][0][2] - 5), "reference_path", "starts"),
     (lambda e: e["goals"][0].update(position=ISLAND_GOAL), "goals[0].position", "not reachable"),
     (lambda e: e["goals"][0].update(position=[500.0, 0.0, 500.0]), "goals[0].position", "off the walkable"),
     (lambda e: e["goals"][0]["position"].__setitem__(1, e["goals"][0]["position"][1] + 50), "goals[0].position", "above"),

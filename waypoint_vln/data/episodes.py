@@ -271,9 +271,6 @@ the start cannot reach (`data.placement.ScenePlacement`); raises `ValueError` / 
 episode's scene cannot be loaded."""
 SAME_POSITION_TOLERANCE = 0.01
 """A goal closer than this to the start (metres) coincides with it."""
-PATH_END_TOLERANCE = 0.5
-"""A reference path starts and ends within this distance (metres) of the start and the goal (the
-real R2R-CE files and the built-in benchmark: exactly at them)."""
 
 
 def scene_path_problem(scene_id: str) -> str | None:
@@ -306,8 +303,7 @@ def content_problems(episodes: list[Episode], vocab: Vocab, *, file: str | Path,
     Checks: unique episode ids; scene ids below the scenes folder (`scene_path_problem`); unit
     quaternions; goals present (with a reference path and `info.geodesic_distance`) outside the
     test split; goal radii > 0; `info.geodesic_distance` > 0; reference paths of at least two
-    points from the start to the goal (`PATH_END_TOLERANCE`); goals apart from the start; 200
-    tokens within the vocabulary range.
+    points (start and goal); goals apart from the start; 200 tokens within the vocabulary range.
     """
     problems: list[EpisodeFormatError] = []
     seen: set[int] = set()
@@ -341,14 +337,6 @@ def content_problems(episodes: list[Episode], vocab: Vocab, *, file: str | Path,
             bad("info.geodesic_distance", f"{ep.info['geodesic_distance']!r}: must be > 0 metres")
         if len(ep.reference_path) == 1:
             bad("reference_path", "one point; a reference path runs from the start to the goal (>= 2 points)")
-        elif ep.reference_path:
-            ends = [("start_position", ep.reference_path[0], ep.start_position)]
-            ends += [("goals[0].position", ep.reference_path[-1], ep.goals[0].position)] if ep.goals else []
-            for name, end, expected in ends:
-                gap = math.dist(end, expected)
-                if gap > PATH_END_TOLERANCE:
-                    bad("reference_path", f"{'starts' if name == 'start_position' else 'ends'} {gap:.2f} m from "
-                        f"{name} {expected} (at most {PATH_END_TOLERANCE} m)")
         tokens = ep.instruction.instruction_tokens
         if len(tokens) != MAX_INSTRUCTION_TOKENS:
             bad("instruction_tokens", f"{len(tokens)} tokens, VLN-CE pads to {MAX_INSTRUCTION_TOKENS}")
