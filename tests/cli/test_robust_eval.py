@@ -331,3 +331,29 @@ def test_programmatic_splits_cannot_reach_scenes_outside_the_data_dir(tiny_dir, 
     with pytest.raises(ValueError, match="scene_id"):
         env.reset(options={"episode_id": evil[0].episode_id})
     assert [p.name for p in outside.iterdir()] == ["evil.glb"] and not (tmp_path / "run").exists()
+
+
+def test_sigterm_during_eval_keeps_the_finished_episodes(tiny_dir, intact_run, tmp_path, monkeypatch):
+    import os
+    import signal
+
+    import waypoint_vln.eval.evaluator as evaluator
+
+    run_episode, started = evaluator._run_episode, []
+
+    def terminated_at_the_third(runner, episode_id):
+        started.append(episode_id)
+        if len(started) == 3:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return run_episode(runner, episode_id)
+
+    monkeypatch.setattr(evaluator, "_run_episode", terminated_at_the_third)
+    before = signal.getsignal(signal.SIGTERM)
+    out = tmp_path / "run"
+    result = invoke(*eval_args(tiny_dir, out))
+    assert result.exit_code == 0 and "Traceback" not in result.output, result.output
+    assert "eval: stopped by SIGTERM; 2 finished episodes are kept" in result.output and "--resume" in result.output
+    assert len(read_episode_log(out / EPISODES_FILE)) == 2 and signal.getsignal(signal.SIGTERM) == before
+    monkeypatch.setattr(evaluator, "_run_episode", run_episode)
+    assert_ok(invoke(*eval_args(tiny_dir, out, "--resume")))
+    assert (out / "summary.json").read_bytes() == (intact_run / "summary.json").read_bytes()

@@ -7,6 +7,8 @@ from typing import Annotated
 
 import typer
 
+from waypoint_vln.cli.stopping import Stopped, stop_on_sigterm
+
 AGENT_HELP = "Built-in agent: oracle-cn, oracle-dn, oracle-lowlevel, random, forward (ignored with --checkpoint)."
 
 
@@ -71,8 +73,16 @@ def register(app: typer.Typer) -> None:
             raise typer.BadParameter("--report-attention shows a trained model's attention: give --report and --checkpoint")
         if serve and not report:
             raise typer.BadParameter("--serve serves the report: give --report too (or use --compare RUN...)")
-        summary = _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes, dtw, sct,
-                            rrt_iterations, sct_cache, existing)
+        with stop_on_sigterm("eval") as stop:
+            try:
+                summary = _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes,
+                                    dtw, sct, rrt_iterations, sct_cache, existing)
+            except Stopped:
+                from waypoint_vln.eval.run_dir import EPISODES_FILE, read_episode_log
+
+                kept = len(read_episode_log(out / EPISODES_FILE)) if (out / EPISODES_FILE).is_file() else 0
+                raise stop.exit(f"{kept} finished episodes are kept in {out / EPISODES_FILE}; continue with the same "
+                                "command and --resume") from None
         for episode_id, reason in summary["skipped"].items():
             typer.echo(f"skipped episode {episode_id}: {reason}", err=True)
         index = None

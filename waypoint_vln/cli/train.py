@@ -7,11 +7,11 @@
 
 from __future__ import annotations
 
-import signal
-import threading
 from typing import Annotated
 
 import typer
+
+from waypoint_vln.cli.stopping import Stopped, stop_on_sigterm
 
 
 def register(app: typer.Typer) -> None:
@@ -25,12 +25,12 @@ def register(app: typer.Typer) -> None:
         progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
     ) -> None:
         """Train a waypoint agent (IL or DD-PPO) and keep the best checkpoint by val_unseen SPL."""
-        with _stop_on_sigterm() as stopped:
+        with stop_on_sigterm("train") as stop:
             try:
                 best = _train(config, overrides or [], resume, progress)
-            except StopTraining:
-                stopped.report()
-                raise typer.Exit(0) from None
+            except Stopped:
+                raise stop.exit("outside a training step; what the run saved is in its out_dir (continue with "
+                                "--resume if it holds latest.pt, else run the command again)") from None
         typer.echo(f"checkpoint: {best}", err=True)
 
 
@@ -61,34 +61,3 @@ def check_runnable(cfg) -> None:
         if not split.episodes:
             raise EpisodeFormatError(file, None, "episodes", "no episodes: the trainer needs at least one")
         raise_first(unrunnable_episodes(split, cfg.sim), file)
-
-
-class StopTraining(BaseException):
-    """SIGTERM outside the trainer's own handling (start-up, final evaluation). A BaseException,
-    like KeyboardInterrupt, so that no `except Exception` on the way swallows it."""
-
-
-class _stop_on_sigterm:
-    """Turns SIGTERM into `StopTraining` from the first line of the command on, so that a stop
-    during start-up (loading, building, spawning workers) ends cleanly with a message instead of
-    status 143. The trainers install their own handler (finish the step, save `latest.pt`) while
-    they train and restore this one afterwards."""
-
-    def __enter__(self) -> _stop_on_sigterm:
-        self.signal_name: str | None = None
-        self._previous = None
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGTERM, self._handle)
-        return self
-
-    def _handle(self, signum, frame) -> None:
-        self.signal_name = signal.Signals(signum).name
-        raise StopTraining(self.signal_name)
-
-    def report(self) -> None:
-        typer.echo(f"train: stopped by {self.signal_name} outside a training step; what the run saved is in its "
-                   "out_dir (continue with --resume if it holds latest.pt, else run the command again)", err=True)
-
-    def __exit__(self, *exc) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGTERM, self._previous)
