@@ -6,12 +6,14 @@ the comparison page, a run directory copied elsewhere, and no console errors any
 Chromium is driven over the DevTools protocol on a pipe (`--remote-debugging-pipe`: NUL-separated
 JSON messages on file descriptors 3 and 4), with the standard library only."""
 
+import fcntl
 import json
 import os
 import re
 import select
 import shutil
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -34,17 +36,17 @@ class Chromium:
         assert Path(CHROMIUM).exists(), "headless Chromium is missing: run `make chromium` (Debian package chromium)"
         to_chrome, self._writer = os.pipe()
         self._reader, from_chrome = os.pipe()
-
-        def on_fds_3_and_4():
-            a, b = os.dup(to_chrome), os.dup(from_chrome)   # above every fd in use, then onto 3 and 4
-            os.dup2(a, 3)
-            os.dup2(b, 4)
-
-        self.process = subprocess.Popen([CHROMIUM, *FLAGS, "--remote-debugging-pipe", f"--user-data-dir={profile}", "about:blank"],
-                                        close_fds=False, preexec_fn=on_fds_3_and_4,
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        # the child's ends above every low fd; a small Python program puts them on 3 and 4 and
+        # becomes Chromium (no preexec_fn: it is unsafe once the test process runs threads)
+        ends = [fcntl.fcntl(fd, fcntl.F_DUPFD, 10) for fd in (to_chrome, from_chrome)]
         os.close(to_chrome)
         os.close(from_chrome)
+        command = [CHROMIUM, *FLAGS, "--remote-debugging-pipe", f"--user-data-dir={profile}", "about:blank"]
+        onto_3_and_4 = "import os, sys; os.dup2(int(sys.argv[1]), 3); os.dup2(int(sys.argv[2]), 4); os.execv(sys.argv[3], sys.argv[3:])"
+        self.process = subprocess.Popen([sys.executable, "-c", onto_3_and_4, *map(str, ends), *command],
+                                        pass_fds=ends, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        for fd in ends:
+            os.close(fd)
         self.timeout = timeout
         self._buffer = b""
         self._id = 0

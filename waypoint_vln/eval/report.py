@@ -313,7 +313,7 @@ def write_comparison(run_dirs: Sequence[str | Path], out_dir: str | Path | None 
     indexed = {name: {str(r["episode_id"]): (n, r) for n, r in enumerate(records)} for name, records in runs.items()}
     names = list(runs)
     common = [i for i in indexed[names[0]] if all(i in indexed[n] for n in names[1:])]
-    columns = [["id", "episode", "id"], ["scene", "scene", "text"], ["instruction", "instruction", "text"]]
+    columns = [["id", "episode", "id"], ["scene", "scene", "scene"], ["instruction", "instruction", "text"]]
     for k, name in enumerate(names):
         columns += [[f"success_{k}", f"{name} success", "flag"], [f"ne_{k}", f"{name} NE", "m"]]
     columns.append(["pages", "episode pages", "links"])

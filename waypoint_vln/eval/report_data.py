@@ -22,7 +22,7 @@ MAP_DECIMALS = 3
 
 TABLE_COLUMNS = (
     ("id", "episode", "id"),
-    ("scene", "scene", "text"),
+    ("scene", "scene", "scene"),
     ("instruction", "instruction", "text"),
     ("success", "success", "flag"),
     ("distance_to_goal", "NE", "m"),
@@ -33,7 +33,9 @@ TABLE_COLUMNS = (
     ("steps_taken", "steps", "count"),
     ("path_length", "TL", "m"),
 )
-"""(row key, column title, kind) of the episode browser's columns, in order."""
+"""(row key, column title, kind) of the episode browser's columns, in order (kind: how the page
+shows a value: id and text as they are, scene as its file name without extension, flag yes / no,
+fraction in %, m and s with 2 decimals, count as an integer)."""
 
 PAPER_TABLE = ("path_length", "distance_to_goal", "oracle_success", "success", "spl", "eet", "sct")
 """The metric keys of the paper's Table 1 (TL, NE, OS, SR, SPL, EET, SCT), the comparison table's rows."""

@@ -182,13 +182,14 @@ def plot_eet_vs_t(runs: Runs, path: Path) -> str | None:
         return None
     plt = _figure()
     fig, ax = plt.subplots(figsize=(FIGSIZE[1] * 1.3, FIGSIZE[1] * 1.3))
-    top = max(float(p.max()) for p in pairs.values() if len(p)) * 1.05
-    ax.plot([0, top], [0, top], color="grey", linewidth=1, linestyle="--", label="EET = T")
+    right = max(float(p[:, 0].max()) for p in pairs.values() if len(p)) * 1.1
+    top = max(float(p[:, 1].max()) for p in pairs.values() if len(p)) * 1.05
+    ax.plot([0, min(right, top)], [0, min(right, top)], color="grey", linewidth=1, linestyle="--", label="EET = T")
     for name, p in pairs.items():
         if len(p):
             ax.scatter(p[:, 0], p[:, 1], s=10, alpha=0.7, label=name)
-    ax.set_xlim(0, top)
-    ax.set_ylim(0, top)
+    ax.set_xlim(0, right)
+    ax.set_ylim(0, max(top, right))
     ax.set_xlabel("T, RRT* minimal time (s)", fontsize=8)
     ax.set_ylabel("EET (s)", fontsize=8)
     ax.set_title("EET vs T", fontsize=9)

@@ -33,11 +33,22 @@
       case "m": case "s": return value.toFixed(2);
       case "flag": return value ? "yes" : "no";
       case "count": return String(Math.round(value));
+      case "scene": return sceneName(value);
       default: return String(value);
     }
   }
 
   const UNITS = { fraction: "%", m: "m", s: "s" };
+
+  // shading of an attention weight among `count`: uniform weight 1/count -> 1/3, 3/count or more -> 1
+  function opacity(weight, count) {
+    return Math.min(1, (weight * count) / 3).toFixed(3);
+  }
+
+  // "procgen/house_1/house_1.glb" -> "house_1" (the table shows the short name, its title the id)
+  function sceneName(id) {
+    return String(id).split("/").pop().replace(/\.[^.]+$/, "");
+  }
 
   function simpleTable(header, rows, textColumns) {
     const textCols = new Set(textColumns || [0]);
@@ -80,7 +91,7 @@
     outcome.value = state.outcome;
     const scenes = options.sceneKey ? [...new Set(rows.map(r => r[options.sceneKey]))].sort() : [];
     const scene = el("select", { "aria-label": "scene" }, el("option", { value: "", text: "all scenes" }),
-      ...scenes.map(s => el("option", { value: s, text: s })));
+      ...scenes.map(s => el("option", { value: s, text: sceneName(s) })));
     scene.value = state.scene;
     const controls = el("div", { class: "controls" });
     if (options.searchKey) controls.append(search);
@@ -90,7 +101,7 @@
 
     const headRow = el("tr", {});
     for (const c of columns) {
-      const th = el("th", { class: "sortable" + (c.kind === "text" || c.kind === "links" ? " text" : ""), "data-key": c.key,
+      const th = el("th", { class: "sortable" + (["text", "scene", "links"].includes(c.kind) ? " text" : ""), "data-key": c.key,
         title: c.unit ? `${c.title} (${c.unit})` : c.title, text: c.unit ? `${c.title} (${c.unit})` : c.title });
       th.addEventListener("click", () => {
         state.dir = state.sort === c.key && state.dir === "asc" ? "desc" : "asc";
@@ -136,9 +147,9 @@
         for (const [label, href] of value || []) td.append(el("a", { href, text: label }), " ");
         return td;
       }
-      const cls = c.kind === "text" ? (c.key === options.searchKey ? "text instruction" : "text")
+      const cls = c.kind === "text" || c.kind === "scene" ? (c.key === options.searchKey ? "text instruction" : "text")
         : c.kind === "flag" && value !== null && value !== undefined ? (value ? "yes" : "no") : null;
-      return el("td", { class: cls, title: c.kind === "text" ? String(value) : null, text: fmt(value, c.kind) });
+      return el("td", { class: cls, title: c.kind === "text" || c.kind === "scene" ? String(value) : null, text: fmt(value, c.kind) });
     }
 
     function render() {
@@ -243,12 +254,12 @@
     const spans = words.map(w => el("span", { class: "word", text: w }));
     instruction.replaceChildren(...spans.flatMap((s, i) => (i ? [" ", s] : [s])));
     document.getElementById("attention-note").textContent = d.has_attention
-      ? "Words are shaded by the instruction attention of the waypoint under the pointer (darker = more weight, relative to the step's largest; " +
-        "the bar under each strip is the pano attention over the 12 frames). Recorded by replaying the episode with the run's model."
+      ? "Words are shaded by the instruction attention of the waypoint under the pointer, the bar under each strip by its pano attention " +
+        "over the 12 frames: opacity = weight x count / 3 (uniform attention gives a light shade, 3x the uniform weight or more full colour). " +
+        "Recorded by replaying the episode with the run's model."
       : "";
     function shade(weights) {
-      const top = weights ? Math.max(...weights, 1e-9) : 1;
-      spans.forEach((s, i) => { s.style.background = weights && i < weights.length ? `rgba(255, 127, 14, ${(0.85 * weights[i] / top).toFixed(3)})` : ""; });
+      spans.forEach((s, i) => { s.style.background = weights && i < weights.length ? `rgba(255, 127, 14, ${opacity(weights[i], weights.length)})` : ""; });
     }
 
     document.getElementById("metrics").replaceChildren(simpleTable(["metric", "unit", "value"], d.metrics));
@@ -342,9 +353,9 @@
           el("div", { class: "chosen", style: `left: ${(100 * col / 12).toFixed(4)}%; width: ${(100 / 12).toFixed(4)}%` }));
         card.append(strip, el("div", { class: "strip-labels", style: `width: ${run.frame_display * 12}px` }, ...labels.map(t => el("span", { text: t }))));
         if (wp.pano_attention) {
-          const top = Math.max(...wp.pano_attention, 1e-9);
           card.append(el("div", { class: "pano-attention", title: "pano attention over the 12 frames", style: `width: ${run.frame_display * 12}px` },
-            ...order.map(f => el("span", { style: `background: rgba(31, 95, 191, ${(wp.pano_attention[f] / top).toFixed(3)})` }))));
+            ...order.map(f => el("span", { title: `frame ${f}: ${wp.pano_attention[f].toFixed(3)}`,
+              style: `background: rgba(31, 95, 191, ${opacity(wp.pano_attention[f], 12)})` }))));
         }
       }
       if (wp.commands) card.append(el("div", { class: "commands", text: "commands: " + (cmdText(wp.commands) || "none") }));
