@@ -21,7 +21,7 @@ import pytest
 
 from waypoint_vln.data.episodes import load_split
 from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate, read_records
-from waypoint_vln.eval.report import write_comparison, write_report
+from waypoint_vln.eval.report import report_server, write_comparison, write_report
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -143,10 +143,10 @@ def _run(mini_data, out: Path, agent: str) -> Path:
 
 @pytest.fixture(scope="module")
 def runs(mini_data, tmp_path_factory):
-    """Run directories of the forward agent (fails every episode) and the CN oracle (solves them),
-    each with its report."""
+    """Run directories of the forward agent (fails every episode), the CN oracle (solves them) and
+    the low-level oracle (no waypoints), each with its report."""
     root = tmp_path_factory.mktemp("report_runs")
-    out = {agent: _run(mini_data, root / agent, agent) for agent in ("forward", "oracle-cn")}
+    out = {agent: _run(mini_data, root / agent, agent) for agent in ("forward", "oracle-cn", "oracle-lowlevel")}
     for run_dir in out.values():
         write_report(run_dir, mini_data, "val_unseen")
     return out
@@ -381,3 +381,72 @@ def test_the_episode_page_shades_words_by_attention(trained_runs, browser):
     assert browser.js("document.querySelectorAll('.waypoint')[1].classList.contains('active')")
     assert browser.js("document.querySelectorAll('.pano-attention').length") == browser.js("document.querySelectorAll('.strip').length") > 0
     assert browser.problems() == []
+
+
+def test_a_low_level_agent_gets_its_commands_instead_of_waypoints(runs, browser):
+    records = read_records(runs["oracle-lowlevel"])
+    browser.open((runs["oracle-lowlevel"] / "report" / "episode.html").as_uri() + "#0")
+    browser.wait_for("document.querySelectorAll('#waypoints .commands').length > 0")
+    assert browser.js("document.querySelectorAll('.strip').length") == 0
+    text = browser.js("document.querySelector('#waypoints .commands').textContent")
+    assert text.count("translate") == sum(c["kind"] == "translate" for c in records[0]["commands"]) > 0
+    assert browser.js("document.querySelectorAll('svg polyline.agent-path').length") == 1
+    assert browser.problems() == []
+
+
+def test_a_scene_with_two_floors_gets_a_map_per_floor(report, tmp_path, browser):
+    copy = tmp_path / "report"
+    shutil.copytree(report.parent, copy)
+    page_js = copy / "data" / "episodes" / "0.js"
+    page = _data(page_js, "reportEpisode(")
+    upper = dict(page["levels"][0], level=1, floor_y=3.0)
+    page["levels"].append(upper)
+    half = len(page["positions"]) // 2
+    page["position_levels"] = [0] * half + [1] * (len(page["positions"]) - half)
+    page["reference_level"], page["goal_level"] = 0, 1
+    for k, step in enumerate(page["waypoints"]):
+        step["level"] = k % 2
+    page_js.write_text("reportEpisode(" + json.dumps(page) + ");\n")
+    browser.open((copy / "episode.html").as_uri() + "#0")
+    browser.wait_for("document.querySelectorAll('#maps svg').length === 2")
+    per_floor = browser.js("[...document.querySelectorAll('#maps svg')].map(m => [m.querySelectorAll('.waypoint-mark').length, "
+                           "m.querySelectorAll('.success-radius').length, m.querySelectorAll('.reference').length])")
+    marks = len(page["waypoints"])
+    assert per_floor == [[(marks + 1) // 2, 0, 1], [marks // 2, 1, 0]]
+    assert "floor 1" in browser.js("document.querySelectorAll('#maps figcaption')[1].textContent")
+    assert browser.problems() == []
+
+
+def test_the_browser_stays_fast_with_thousands_of_episodes(report, tmp_path, browser):
+    copy = tmp_path / "report"
+    shutil.copytree(report.parent, copy)
+    run_js = copy / "data" / "run.js"
+    run = _data(run_js, "window.REPORT_RUN = ")
+    rows = [dict(row, n=i, id=str(i), distance_to_goal=(i * 7919) % 2000 / 100.0)
+            for i, row in enumerate(run["episodes"] * 400)]   # 2,400 rows
+    run["episodes"] = rows
+    run_js.write_text("window.REPORT_RUN = " + json.dumps(run) + ";\n")
+    browser.open((copy / "index.html").as_uri())
+    assert len(_rows(browser)) == 50 and "2400 of 2400" in browser.js("document.querySelector('.count').textContent")
+    seconds = browser.js("(() => { const t = performance.now(); document.querySelector('th[data-key=distance_to_goal]').click(); "
+                         "document.querySelector('th[data-key=distance_to_goal]').click(); return (performance.now() - t) / 1000; })()")
+    top = max(rows, key=lambda r: r["distance_to_goal"])["distance_to_goal"]
+    assert float(_column(browser, 4)[0]) == pytest.approx(top) and seconds < 1.0
+    assert browser.problems() == []
+
+
+def test_the_report_can_be_served_over_http(report):
+    import threading
+    import urllib.request
+
+    with report_server(report.parent, 0) as server:
+        thread = threading.Thread(target=server.serve_forever, daemon=True)
+        thread.start()
+        url = f"http://127.0.0.1:{server.server_address[1]}/"
+        try:
+            page = urllib.request.urlopen(url + "index.html", timeout=10).read().decode()
+            data = urllib.request.urlopen(url + "data/run.js", timeout=10).read().decode()
+        finally:
+            server.shutdown()
+            thread.join(10)
+    assert 'src="data/run.js"' in page and data.startswith("window.REPORT_RUN = ")

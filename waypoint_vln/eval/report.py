@@ -355,15 +355,22 @@ def write_comparison(run_dirs: Sequence[str | Path], out_dir: str | Path | None 
 SERVE_PORT = 8000
 
 
-def serve_folder(folder: str | Path, announce, port: int = SERVE_PORT) -> None:
-    """Serve `folder` on http://127.0.0.1:<port>/ (standard library http.server) until Ctrl-C,
-    after calling `announce(url)`; the pages need no server, this only helps browsers that
-    restrict pages opened from disk."""
+def report_server(folder: str | Path, port: int = SERVE_PORT):
+    """A `ThreadingHTTPServer` for `folder` on 127.0.0.1:<port> (0: any free port); not started."""
     import functools
     from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 
-    handler = functools.partial(SimpleHTTPRequestHandler, directory=str(folder))
-    with ThreadingHTTPServer(("127.0.0.1", port), handler) as server:
+    class QuietHandler(SimpleHTTPRequestHandler):
+        def log_message(self, format, *args) -> None:   # noqa: A002 - the base class's name
+            pass
+
+    return ThreadingHTTPServer(("127.0.0.1", port), functools.partial(QuietHandler, directory=str(folder)))
+
+
+def serve_folder(folder: str | Path, announce, port: int = SERVE_PORT) -> None:
+    """Serve `folder` (`report_server`) until Ctrl-C, after calling `announce(url)`; the pages
+    need no server, this only helps browsers that restrict pages opened from disk."""
+    with report_server(folder, port) as server:
         announce(f"http://127.0.0.1:{server.server_address[1]}/")
         try:
             server.serve_forever()
