@@ -327,6 +327,9 @@ def test_eval_cli_writes_the_report_and_the_comparison_page(mini_data, tmp_path)
     compared = runner.invoke(app, ["eval", "--compare", str(out), str(out), "--out", str(tmp_path / "cmp")])
     assert compared.exit_code == 0, compared.output
     assert (tmp_path / "cmp" / "index.html").exists() and (tmp_path / "cmp" / "data" / "compare.js").exists()
+    assert runner.invoke(app, ["eval", "--compare", str(out), str(out)]).exit_code == 0
+    write_report(out, mini_data, "val_unseen", frame_episodes=0)   # a new report keeps the comparison page in it
+    assert (out / "report" / "compare" / "index.html").exists() and (out / "report" / "index.html").exists()
     bad = runner.invoke(app, [*args[:5], "--out", str(tmp_path / "other"), "--report", "--report-frames-of", "some"])
     assert bad.exit_code != 0 and "--report-frames-of some" in bad.output and not (tmp_path / "other").exists()
 

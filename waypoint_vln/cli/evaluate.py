@@ -27,7 +27,7 @@ def register(app: typer.Typer) -> None:
         workers: Annotated[int, typer.Option(min=1, help="Worker processes (results do not depend on it).")] = 1,
         out: Annotated[Path, typer.Option(help="Run directory to write.")] = None,
         report: Annotated[bool, typer.Option("--report", help="Also write <out>/report/: episode browser, episode pages, plots (docs/report.md).")] = False,
-        report_frames: Annotated[int, typer.Option(min=0, help="With --report: episodes that get the 12 frames of each waypoint (0: none).")] = 300,
+        report_frames: Annotated[int, typer.Option(min=0, help="With --report: episodes that get the 12 frames of each waypoint (0: none; default eval.report.DEFAULT_FRAME_EPISODES, 300).")] = None,
         report_frames_of: Annotated[str, typer.Option(help="With --report: frames for 'all' episodes or only 'failures' (the first --report-frames of them).")] = "all",
         report_attention: Annotated[bool, typer.Option("--report-attention", help="With --report and --checkpoint: show the model's instruction and pano attention per waypoint (replays the episodes with frames).")] = False,
         serve: Annotated[bool, typer.Option("--serve", help="After --report / --compare, serve the page on http://127.0.0.1:8000 until Ctrl-C (standard library http.server).")] = False,
@@ -94,8 +94,8 @@ def register(app: typer.Typer) -> None:
                 from waypoint_vln.agents.policy import policy_agent_factory
 
                 attention_agent = policy_agent_factory(checkpoint, navigator or "cn", instruction)
-            index = write_report(out, data, split, frame_episodes=report_frames, frames_of=report_frames_of,
-                                 attention_agent=attention_agent, progress=True)
+            frames = {} if report_frames is None else {"frame_episodes": report_frames}
+            index = write_report(out, data, split, frames_of=report_frames_of, attention_agent=attention_agent, progress=True, **frames)
             console.print(f"report: {index}")
         console.print(compare_runs([out]), markup=False)
         skipped = f" ({summary['num_skipped']} skipped: summary.json lists them)" if summary["num_skipped"] else ""

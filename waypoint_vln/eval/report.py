@@ -238,6 +238,8 @@ def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, fra
     }
     _write(staging / "data" / "run.js", _js_global("REPORT_RUN", data))
     _copy_assets(staging, ("index.html", "episode.html"))
+    if (final / COMPARE_DIR).is_dir():   # a comparison page written into this report stays
+        os.replace(final / COMPARE_DIR, staging / COMPARE_DIR)
     _swap_in(staging, final)
     return final / "index.html"
 
