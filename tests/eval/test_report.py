@@ -279,7 +279,7 @@ def test_episode_page_loads_with_map_frames_and_links(report, runs, browser):
     assert browser.js("document.querySelectorAll('.strip .chosen').length") == len(records[1]["waypoints"])
     browser.js("document.querySelector('#episode-nav a.next').click()")
     browser.wait_for(f"document.getElementById('title').textContent.includes('Episode {records[2]['episode_id']}')")
-    browser.js("document.querySelector('#episode-nav a.prev').click()")
+    browser.js("document.dispatchEvent(new KeyboardEvent('keydown', {key: 'ArrowLeft'}))")
     browser.wait_for(f"document.getElementById('title').textContent.includes('Episode {records[1]['episode_id']}')")
     assert browser.problems() == []
 

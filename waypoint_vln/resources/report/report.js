@@ -230,6 +230,12 @@
       document.head.append(script);
     }
     window.addEventListener("hashchange", load);
+    // left / right arrow keys: previous / next episode
+    document.addEventListener("keydown", ev => {
+      if (ev.target.tagName === "INPUT" || ev.altKey || ev.ctrlKey || ev.metaKey) return;
+      const link = document.querySelector(ev.key === "ArrowLeft" ? "#episode-nav a.prev" : ev.key === "ArrowRight" ? "#episode-nav a.next" : null);
+      if (link) link.click();
+    });
     load();
   }
 
