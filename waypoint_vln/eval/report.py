@@ -216,7 +216,6 @@ def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, fra
                     page = _episode_page(n, record, episode, reference, floors, model, success_distance,
                                          attention.get(str(record["episode_id"])))
                     _add_frames(page, record, renderer if n in with_frames else None, staging, frame_episodes, frames_of)
-                    rows[n]["frames"] = page["frames_rendered"]
                     _write(staging / "data" / "episodes" / f"{n}.js", _js_call("reportEpisode", page))
                     bar.advance()
             finally:
