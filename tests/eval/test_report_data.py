@@ -8,7 +8,7 @@ import pytest
 from waypoint_vln.data.episodes import load_split
 from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate, read_records
 from waypoint_vln.eval.motion_model import MotionModel
-from waypoint_vln.eval.report import ReportError, _frame_indices
+from waypoint_vln.eval.report import ReportError, episodes_with_frames
 from waypoint_vln.eval.report_data import (
     phase_distances,
     speeds_cm_per_s,
@@ -89,11 +89,11 @@ def test_speed_is_tl_over_eet_in_cm_per_s():
 
 def test_frames_go_to_the_first_episodes_or_the_first_failures():
     records = [{"metrics": {"success": s}} for s in (1.0, 0.0, 1.0, 0.0, 0.0)]
-    assert _frame_indices(records, 2, "all") == {0, 1}
-    assert _frame_indices(records, 2, "failures") == {1, 3}
-    assert _frame_indices(records, None, "failures") == {1, 3, 4}
+    assert episodes_with_frames(records, 2, "all") == {0, 1}
+    assert episodes_with_frames(records, 2, "failures") == {1, 3}
+    assert episodes_with_frames(records, None, "failures") == {1, 3, 4}
     with pytest.raises(ReportError, match="frames_of"):
-        _frame_indices(records, 2, "some")
+        episodes_with_frames(records, 2, "some")
 
 
 def test_plots_skip_what_the_runs_lack(oracle_records, tmp_path):

@@ -13,7 +13,11 @@ copied elsewhere keeps a working report):
 The report is built in a staging folder beside it and swapped in when complete.
 
 Frames cost time (one panorama render per waypoint): `frame_episodes` bounds how many episodes
-get them (`frames_of="failures"`: failures only), at `frame_size` pixels per frame.
+get them (`frames_of="failures"`: failures only), at `frame_size` pixels per frame. With an
+`attention_agent` those episodes also show the model's attention (`eval.report_attention`).
+
+`write_comparison` writes the comparison page of several runs (`compare.html` as `index.html`,
+`data/compare.js`, `plots/`, `assets/`); `serve_folder` serves either over HTTP.
 """
 
 from __future__ import annotations
@@ -112,7 +116,9 @@ def _run_info(run_dir: Path) -> dict:
     return read_json(path) if path.exists() else {}
 
 
-def _frame_indices(records: Sequence[dict], frame_episodes: int | None, frames_of: str) -> set[int]:
+def episodes_with_frames(records: Sequence[dict], frame_episodes: int | None, frames_of: str) -> set[int]:
+    """Indices of the records that get frame strips: the first `frame_episodes` (None: all) of
+    all records or, with `frames_of="failures"`, of the failed ones, in split order."""
     if frames_of not in FRAMES_OF:
         raise ReportError(f"frames_of {frames_of!r}: expected one of {FRAMES_OF}")
     if frame_episodes is not None and frame_episodes < 0:
@@ -187,7 +193,7 @@ def write_report(run_dir: str | Path, data_dir: str | Path, split_name: str, fra
         if str(record["episode_id"]) not in episodes:
             raise ReportError(f"{run_dir}: episode {record['episode_id']} is not in split {split_name} of {data_dir}; "
                               "pass the dataset the run used")
-    with_frames = _frame_indices(records, frame_episodes, frames_of)
+    with_frames = episodes_with_frames(records, frame_episodes, frames_of)
 
     final = run_dir / REPORT_DIR
     staging = _stage(final)
