@@ -189,7 +189,8 @@ def test_report_files_are_complete_and_linked_relatively(report, runs):
     folder = report.parent
     run = _data(folder / "data" / "run.js", "window.REPORT_RUN = ")
     assert [row["id"] for row in run["episodes"]] == [str(r["episode_id"]) for r in records]
-    assert (folder / "episode.html").exists() and (folder / "assets" / "report.js").exists()
+    assert all((folder / page).read_text().startswith("<!DOCTYPE html>") for page in ("index.html", "episode.html"))
+    assert (folder / "assets" / "report.js").exists() and (folder / "assets" / "report.css").exists()
     assert {p["file"] for p in run["plots"]} >= {"plots/ne_histogram.png", "plots/speed_histogram.png", "plots/eet_vs_t.png"}
     for n, record in enumerate(records):
         page = _data(folder / "data" / "episodes" / f"{n}.js", "reportEpisode(")
