@@ -93,6 +93,17 @@ def external_scenes_dir() -> Path:
     return REFERENCE_DATA["external_scenes_dir"].locate()
 
 
+
+@pytest.fixture(scope="session")
+def tiny_benchmark(tmp_path_factory) -> Path:
+    """The tiny built-in benchmark, generated once per session (2 workers, seed 0)."""
+    from waypoint_vln.builtin.benchmark import generate_benchmark
+
+    out = tmp_path_factory.mktemp("tiny_benchmark")
+    generate_benchmark(out, "tiny", seed=0, workers=2)
+    return out
+
+
 # -- a habitat-style scene file built in code --------------------------------------------------
 
 STAGE_ROOM_SIZE = (8.0, 6.0)  # metres along world x and z

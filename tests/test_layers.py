@@ -2,7 +2,7 @@
 TYPE_CHECKING-only, found by walking each module's syntax tree) goes to the same or a lower layer.
 
     utilities (config, fileio, geometry, progress, seeding, task)  <  models  <  sim  <  data
-        <  env  <  agents  <  train | eval  <  cli | bench
+        <  builtin  <  env  <  agents  <  train | eval  <  cli | bench
 
 train and eval sit side by side and never import each other; cli and bench are the top.
 A new top-level module or subpackage must be given a layer in LAYERS (the test says so).
@@ -22,9 +22,9 @@ PACKAGE_DIR = Path(waypoint_vln.__file__).parent
 UTILITIES = ("config", "fileio", "geometry", "progress", "seeding", "task")
 LAYERS: dict[str, int] = {
     "waypoint_vln": 0, **dict.fromkeys(UTILITIES, 0),
-    "models": 1, "sim": 2, "data": 3, "env": 4, "agents": 5,
-    "train": 6, "eval": 6,
-    "cli": 7, "bench": 7,
+    "models": 1, "sim": 2, "data": 3, "builtin": 4, "env": 5, "agents": 6,
+    "train": 7, "eval": 7,
+    "cli": 8, "bench": 8,
 }
 """Layer of the package itself, each top-level module and each subpackage (higher = above)."""
 SIBLINGS_APART = {("train", "eval"), ("eval", "train")}

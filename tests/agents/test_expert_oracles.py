@@ -10,12 +10,12 @@ import worlds
 
 from waypoint_vln.agents.expert import ExpertConfig, WaypointExpert
 from waypoint_vln.agents.oracle import OracleLowLevelAgent, OracleWaypointAgent
+from waypoint_vln.builtin.layout import generate_house
 from waypoint_vln.env.actions import STOP
 from waypoint_vln.env.lowlevel_env import LowLevelNavEnv
 from waypoint_vln.env.waypoint_env import WaypointNavEnv
 from waypoint_vln.geometry import FRAME_SPACING_RAD
 from waypoint_vln.sim.agent import forward_vector
-from waypoint_vln.sim.procgen import generate_house
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from waypoint_vln.fileio import read_json, write_json
 @pytest.fixture(scope="session")
 def tiny_dir(tmp_path_factory) -> Path:
     """The `tiny` benchmark (seed 0) with its walkable-grid caches built; never modify it."""
-    from waypoint_vln.data.benchmark import generate_benchmark
+    from waypoint_vln.builtin.benchmark import generate_benchmark
 
     out = tmp_path_factory.mktemp("cli_tiny") / "data"
     generate_benchmark(out, "tiny", seed=0, workers=1)

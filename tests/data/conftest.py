@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from waypoint_vln.data.benchmark import SPLITS
+from waypoint_vln.builtin.benchmark import SPLITS
 from waypoint_vln.data.episodes import Episode, Goal, Instruction
 from waypoint_vln.data.vocab import r2r_vocab
 from waypoint_vln.fileio import read_json
@@ -38,13 +38,3 @@ def _make_episode(episode_id: int = 1, text: str = "Walk past the couch and stop
         reference_path=[[1.0, 0.0, -2.5], [2.5, 0.0, 0.0], [4.0, 0.0, 3.25]],
         info={"geodesic_distance": 6.5},
     )
-
-
-@pytest.fixture(scope="session")
-def tiny_benchmark(tmp_path_factory) -> Path:
-    """The tiny built-in benchmark, generated once per session (2 workers, seed 0)."""
-    from waypoint_vln.data.benchmark import generate_benchmark
-
-    out = tmp_path_factory.mktemp("tiny_benchmark")
-    generate_benchmark(out, "tiny", seed=0, workers=2)
-    return out

@@ -14,7 +14,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 import waypoint_vln.env  # noqa: F401  (registers the ids)
-from waypoint_vln.data.benchmark import Profile, generate_benchmark
+from waypoint_vln.builtin.benchmark import Profile, generate_benchmark
 from waypoint_vln.env.actions import MOVE_FORWARD, STOP, WaypointAction
 from waypoint_vln.env.lowlevel_env import LowLevelNavEnv
 from waypoint_vln.env.map_view import PICTURE_SIZE_PX

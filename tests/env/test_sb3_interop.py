@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from waypoint_vln.data.benchmark import generate_benchmark
+from waypoint_vln.builtin.benchmark import generate_benchmark
 
 pytest.importorskip("stable_baselines3")
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "train_sb3_lowlevel.py"

@@ -1,8 +1,8 @@
-"""A one-scene benchmark built in code (`data.benchmark`'s generator), shared by the eval tests."""
+"""A one-scene benchmark built in code (`builtin.benchmark`'s generator), shared by the eval tests."""
 
 import pytest
 
-from waypoint_vln.data.benchmark import Profile, generate_benchmark
+from waypoint_vln.builtin.benchmark import Profile, generate_benchmark
 
 
 @pytest.fixture(scope="session")

@@ -155,7 +155,7 @@ def test_bad_points_are_a_clear_error(room):
 def test_paths_in_generated_houses_are_walkable(seed):
     """Every segment of shortest paths between random points of a procedural house (many doors
     and furniture corners) passes `segment_is_walkable`; lengths agree with the distance."""
-    from waypoint_vln.sim.procgen import generate_house
+    from waypoint_vln.builtin.layout import generate_house
 
     grid = WalkableGrid.from_mesh(generate_house(seed).mesh)
     oracle = GeodesicOracle(grid)

@@ -139,7 +139,7 @@ def test_bad_input_is_a_clear_error(box_room):
 def test_procedural_house_rooms_are_connected(seed):
     from matplotlib.path import Path
 
-    from waypoint_vln.sim.procgen import generate_house
+    from waypoint_vln.builtin.layout import generate_house
 
     scene = generate_house(seed)
     grid = WalkableGrid.from_mesh(scene.mesh)

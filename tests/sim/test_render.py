@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from waypoint_vln.sim.procgen import generate_house
+from waypoint_vln.builtin.layout import generate_house
 from waypoint_vln.sim.render import AMBIENT, LIGHT_DIRECTION, PanoramaRenderer, camera_directions
 from waypoint_vln.sim.scene import Scene
 

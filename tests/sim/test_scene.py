@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import trimesh
 
+from waypoint_vln.builtin.layout import generate_house
 from waypoint_vln.sim.maps import draw_pose, draw_scene_map
 from waypoint_vln.sim.navmesh import WalkableGrid
-from waypoint_vln.sim.procgen import generate_house
 from waypoint_vln.sim.render import PanoramaRenderer
 from waypoint_vln.sim.scene import Door, Room, Scene, SceneError, SceneObject
 

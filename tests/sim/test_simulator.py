@@ -120,7 +120,7 @@ class SimulatorContract:
 
 @pytest.fixture(scope="module")
 def house_factory():
-    from waypoint_vln.sim.procgen import generate_house
+    from waypoint_vln.builtin.layout import generate_house
 
     scene = generate_house(0)
     config = SimConfig(rgb_size=32, depth_size=24)

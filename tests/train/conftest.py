@@ -15,7 +15,7 @@ def _one_torch_thread():
 @pytest.fixture(scope="session")
 def tiny_data(tmp_path_factory):
     """The `tiny` benchmark (2 + 1 + 1 procedural houses), generated once per session (~10 s)."""
-    from waypoint_vln.data.benchmark import generate_benchmark
+    from waypoint_vln.builtin.benchmark import generate_benchmark
 
     out = tmp_path_factory.mktemp("tiny_benchmark")
     generate_benchmark(out, "tiny", seed=0, workers=1)

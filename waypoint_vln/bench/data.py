@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from waypoint_vln.data.benchmark import PROFILES, generate_benchmark
+from waypoint_vln.builtin.benchmark import PROFILES, generate_benchmark
 from waypoint_vln.data.episodes import load_split
 from waypoint_vln.data.vocab import glove_matrix, r2r_vocab
 from waypoint_vln.fileio import read_json

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from waypoint_vln.data.benchmark import Profile, generate_benchmark
+from waypoint_vln.builtin.benchmark import Profile, generate_benchmark
 from waypoint_vln.data.episodes import load_split
 from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate
 from waypoint_vln.eval.motion_model import MotionModel

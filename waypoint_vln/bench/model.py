@@ -13,12 +13,12 @@ import numpy as np
 import torch
 
 from waypoint_vln.agents.baselines import RandomWaypointAgent
+from waypoint_vln.builtin.layout import generate_house
 from waypoint_vln.data.episodes import Episode, Goal, Instruction
 from waypoint_vln.env.waypoint_env import EnvConfig, WaypointNavEnv
 from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES
 from waypoint_vln.models.variants import VARIANTS, paper_variant, variant
 from waypoint_vln.models.wpn import WaypointPolicy
-from waypoint_vln.sim.procgen import generate_house
 from waypoint_vln.sim.simulator import SimConfig, Simulator
 
 THREADS = 2

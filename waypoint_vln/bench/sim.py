@@ -16,9 +16,9 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import trimesh
 
+from waypoint_vln.builtin.layout import generate_house
 from waypoint_vln.sim.geodesic import GeodesicOracle
 from waypoint_vln.sim.navmesh import WalkableGrid
-from waypoint_vln.sim.procgen import generate_house
 from waypoint_vln.sim.render import PanoramaRenderer
 
 BENCH_SEED = 0

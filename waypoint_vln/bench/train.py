@@ -17,8 +17,8 @@ from pathlib import Path
 
 import torch
 
+from waypoint_vln.builtin.benchmark import generate_benchmark
 from waypoint_vln.config import load_config
-from waypoint_vln.data.benchmark import generate_benchmark
 from waypoint_vln.data.episodes import load_split
 from waypoint_vln.env.vector import SyncVectorEnv
 from waypoint_vln.train.actor_critic import WaypointActorCritic

@@ -114,7 +114,7 @@ def register(app: typer.Typer) -> None:
             TimeElapsedColumn,
         )
 
-        from waypoint_vln.data.benchmark import PROFILES, generate_benchmark
+        from waypoint_vln.builtin.benchmark import PROFILES, generate_benchmark
 
         if profile not in PROFILES:
             raise typer.BadParameter(f"unknown profile {profile!r}; choose one of {sorted(PROFILES)}")

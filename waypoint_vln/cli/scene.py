@@ -20,7 +20,7 @@ def register(app: typer.Typer) -> None:
         out: Annotated[Path, typer.Option(help="Directory for <name>.glb and its <name>.json sidecar.")],
     ) -> None:
         """Generate a procedural house and write DIR/<name>.glb + DIR/<name>.json."""
-        from waypoint_vln.sim.procgen import generate_house
+        from waypoint_vln.builtin.layout import generate_house
 
         scene = generate_house(seed)
         path = scene.save(out / f"{scene.name}.glb")

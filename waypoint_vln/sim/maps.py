@@ -11,18 +11,23 @@ import math
 
 import numpy as np
 
-from waypoint_vln.sim.procgen import PALETTE, ROOM_TYPES
+from waypoint_vln.sim.colors import PALETTE
 from waypoint_vln.sim.scene import Scene
 
 _TYPE_COLORS = ("#8dd3c7", "#ffffb3", "#bebada", "#fb8072", "#80b1d3", "#fdb462", "#b3de69",
                 "#fccde5", "#d9d9d9", "#bc80bd", "#ccebc5", "#ffed6f")
+KNOWN_ROOM_TYPES = ("bedroom", "bathroom", "kitchen", "living room", "dining room", "office",
+                    "hallway", "laundry room", "closet", "entryway", "family room", "stairs",
+                    "toilet", "garage", "porch", "balcony", "library", "gym", "bar", "utility room",
+                    "tv room", "lounge", "foyer", "spa", "other room")
+"""Room types (Matterport3D region categories) drawn in a fixed colour, in this order."""
 BLOCKED_RGBA = (0.1, 0.1, 0.1, 0.35)  # overlay on cells of the grid that are not walkable
 
 
 def room_type_color(room_type: str) -> str:
     """A fixed fill colour per room type (known types first, others by a stable hash)."""
-    if room_type in ROOM_TYPES:
-        return _TYPE_COLORS[ROOM_TYPES.index(room_type) % len(_TYPE_COLORS)]
+    if room_type in KNOWN_ROOM_TYPES:
+        return _TYPE_COLORS[KNOWN_ROOM_TYPES.index(room_type) % len(_TYPE_COLORS)]
     return _TYPE_COLORS[sum(map(ord, room_type)) % len(_TYPE_COLORS)]
 
 

@@ -5,18 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from waypoint_vln.data.vocab import r2r_vocab
-from waypoint_vln.sim.navmesh import WalkableGrid
-from waypoint_vln.sim.procgen import (
+from waypoint_vln.builtin.furniture import REQUIRED_CATEGORIES
+from waypoint_vln.builtin.layout import (
     DOOR_WIDTH_RANGE,
     FOOTPRINT_RANGE,
-    PALETTE,
-    REQUIRED_CATEGORIES,
     ROOM_COUNT_RANGE,
     ROOM_TYPES,
     WALL_HEIGHT,
     generate_house,
 )
+from waypoint_vln.data.vocab import r2r_vocab
+from waypoint_vln.sim.colors import PALETTE
+from waypoint_vln.sim.navmesh import WalkableGrid
 from waypoint_vln.sim.scene import Scene
 
 SEEDS = range(12)

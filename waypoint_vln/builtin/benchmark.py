@@ -33,12 +33,12 @@ from scipy import ndimage
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from waypoint_vln import seeding
+from waypoint_vln.builtin.instructions import check_vocabulary, generate_instructions, resample_path
+from waypoint_vln.builtin.layout import generate_house
 from waypoint_vln.data.episodes import Episode, Goal, GroundTruth, Instruction, write_split
-from waypoint_vln.data.instructions import check_vocabulary, generate_instructions, resample_path
 from waypoint_vln.data.vocab import r2r_vocab
 from waypoint_vln.fileio import write_json
 from waypoint_vln.sim.agent import AgentState, heading_to_quaternion, move_forward
-from waypoint_vln.sim.procgen import generate_house
 from waypoint_vln.sim.simulator import Simulator
 from waypoint_vln.task import FORWARD_STEP_M, NUM_TURN_HEADINGS, SUCCESS_DISTANCE, TURN_STEP_RAD
 

@@ -8,7 +8,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from waypoint_vln.data.benchmark import PROFILES, SPLITS, WITHHELD_SPLIT, generate_benchmark
+from waypoint_vln.builtin.benchmark import PROFILES, SPLITS, WITHHELD_SPLIT, generate_benchmark
 from waypoint_vln.data.episodes import load_split, validate
 from waypoint_vln.data.placement import placement_problems
 from waypoint_vln.data.vocab import UNK_INDEX, r2r_vocab
@@ -158,7 +158,7 @@ def test_generation_is_deterministic_for_a_seed(tiny_benchmark, tmp_path):
 def test_visibility_rays_are_blocked_by_walls():
     import trimesh
 
-    from waypoint_vln.data.benchmark import make_visibility
+    from waypoint_vln.builtin.benchmark import make_visibility
     from waypoint_vln.sim.scene import SceneObject
 
     wall = trimesh.creation.box(extents=[0.1, 2.5, 6.0])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from waypoint_vln.data.instructions import (
+from waypoint_vln.builtin.instructions import (
     Event,
     check_vocabulary,
     generate_instructions,

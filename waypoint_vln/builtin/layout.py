@@ -1,0 +1,371 @@
+"""Procedural houses: `generate_house(seed) -> Scene`, fully determined by the seed.
+
+One storey at floor height 0. A rectangular footprint (8-20 m per side) is split by recursive
+binary space partition into 4-10 rooms, optionally with a hallway strip across the house; room
+types get floor and wall colours of their own; doorways (0.8-1.2 m wide, 2.1 m high) follow a
+spanning tree of the room adjacency graph plus a few extra doors; each room gets the furniture
+its type suggests, built from boxes, cylinders and spheres and coloured from a palette of R2R
+colour words. Furniture placement keeps every doorway reachable from every other for an agent of
+radius 0.1 m (checked on a 10 cm occupancy grid per room). Walls are 2.5 m high; there is no
+ceiling geometry (`Scene.ceiling_height` = 2.5 m is drawn by the renderer only).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from waypoint_vln.builtin.furniture import FALLBACK_MODELS, FURNISHING, MODELS, model_rug
+from waypoint_vln.builtin.primitives import MeshBuilder, Rect, box, part_bounds, place_part
+from waypoint_vln.sim.scene import Door, Room, Scene, SceneObject
+
+WALL_HEIGHT = 2.5  # metres
+WALL_THICKNESS = 0.06  # metres; every room has its own inset walls, so a shared wall is 0.12 m
+DOOR_HEIGHT = 2.1  # metres
+DOOR_WIDTH_RANGE = (0.8, 1.2)  # metres
+FOOTPRINT_RANGE = (8.0, 20.0)  # metres per side
+ROOM_COUNT_RANGE = (4, 10)
+MIN_ROOM_SIDE = 2.6  # metres
+HALLWAY_WIDTH_RANGE = (1.4, 1.8)  # metres
+AGENT_CLEARANCE = 0.15  # metres: agent radius 0.1 m plus a walkable-grid cell of slack
+GRID_CELL = 0.1  # metres, the per-room occupancy grid of the placement check
+ITEM_GAP = 0.35  # metres kept free between pieces of furniture
+DOOR_ZONE_DEPTH = 0.9  # metres in front of a doorway kept free of furniture
+
+# Room type -> (floor RGB, floor pattern, wall RGB); every pair is distinct so the type shows.
+ROOM_MATERIALS: dict[str, tuple[tuple[int, int, int], str, tuple[int, int, int]]] = {
+    "bedroom": ((196, 178, 150), "carpet", (168, 188, 214)),
+    "bathroom": ((222, 224, 226), "tiles", (158, 208, 204)),
+    "kitchen": ((150, 150, 154), "tiles", (234, 222, 160)),
+    "living room": ((166, 116, 70), "planks", (230, 214, 188)),
+    "dining room": ((112, 72, 42), "planks", (208, 160, 150)),
+    "office": ((108, 114, 126), "carpet", (184, 208, 174)),
+    "hallway": ((196, 162, 112), "planks", (238, 238, 236)),
+    "laundry room": ((140, 160, 182), "tiles", (200, 186, 216)),
+}
+ROOM_TYPES = tuple(ROOM_MATERIALS)
+_SIZE_RANK = {"living room": 6, "dining room": 5, "bedroom": 4, "kitchen": 4, "office": 3,
+              "laundry room": 1, "bathroom": 1}
+_CORE_TYPES = ("living room", "kitchen", "bedroom", "bathroom")
+_EXTRA_TYPES = ("bedroom", "dining room", "office", "bathroom", "laundry room", "bedroom")
+_SMALL_PRIVATE = ("bathroom", "laundry room")
+
+
+# -- layout -------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Opening:
+    """A doorway as seen from one room: on `side` (0 -z, 1 +x, 2 +z, 3 -x) from lo to hi metres."""
+
+    side: int
+    lo: float
+    hi: float
+
+
+@dataclass
+class _RoomPlan:
+    id: int
+    rect: Rect
+    type: str = ""
+    openings: list[_Opening] = field(default_factory=list)
+    blockers: list[Rect] = field(default_factory=list)
+
+
+def _split_footprint(rng: np.random.Generator) -> tuple[list[Rect], set[int]]:
+    """BSP of the footprint; returns the rooms and the indices of hallway strips."""
+    lo, hi = FOOTPRINT_RANGE
+    width, depth = (round(float(rng.uniform(lo, hi)), 1) for _ in range(2))
+    root = Rect(-width / 2, -depth / 2, width / 2, depth / 2)
+    n_target = int(np.clip(round(root.area / 20) + int(rng.integers(-1, 2)), *ROOM_COUNT_RANGE))
+    pieces, hallways = [root], set()
+    if n_target >= 6 and rng.random() < 0.8:
+        hw = round(float(rng.uniform(*HALLWAY_WIDTH_RANGE)), 2)
+        along_x = root.width >= root.depth  # the strip runs along the longer side
+        span = root.depth if along_x else root.width
+        start = round(float(rng.uniform(MIN_ROOM_SIDE, span - MIN_ROOM_SIDE - hw)), 2)
+        if along_x:
+            z = root.z0 + start
+            pieces = [Rect(root.x0, root.z0, root.x1, z), Rect(root.x0, z, root.x1, z + hw),
+                      Rect(root.x0, z + hw, root.x1, root.z1)]
+        else:
+            x = root.x0 + start
+            pieces = [Rect(root.x0, root.z0, x, root.z1), Rect(x, root.z0, x + hw, root.z1),
+                      Rect(x + hw, root.z0, root.x1, root.z1)]
+        hallways = {1}
+    while len(pieces) < n_target:
+        candidates = [i for i, p in enumerate(pieces)
+                      if i not in hallways and max(p.width, p.depth) >= 2 * MIN_ROOM_SIDE]
+        if not candidates:
+            break
+        i = max(candidates, key=lambda k: pieces[k].area)
+        p = pieces[i]
+        along_x = p.width >= p.depth
+        length = p.width if along_x else p.depth
+        cut = float(np.clip(rng.uniform(0.35, 0.65) * length, MIN_ROOM_SIDE, length - MIN_ROOM_SIDE))
+        cut = round(cut, 2)
+        if along_x:
+            a, b = Rect(p.x0, p.z0, p.x0 + cut, p.z1), Rect(p.x0 + cut, p.z0, p.x1, p.z1)
+        else:
+            a, b = Rect(p.x0, p.z0, p.x1, p.z0 + cut), Rect(p.x0, p.z0 + cut, p.x1, p.z1)
+        pieces[i] = a
+        pieces.insert(i + 1, b)
+        hallways = {h + 1 if h > i else h for h in hallways}
+    return pieces, hallways
+
+
+def _assign_types(rects: list[Rect], hallways: set[int], rng: np.random.Generator) -> list[str]:
+    others = [i for i in range(len(rects)) if i not in hallways]
+    extras = list(rng.permutation(_EXTRA_TYPES))
+    wanted = list(_CORE_TYPES[: len(others)]) + extras[: max(0, len(others) - len(_CORE_TYPES))]
+    wanted.sort(key=lambda t: -_SIZE_RANK[t])
+    by_area = sorted(others, key=lambda i: -rects[i].area)
+    types = ["hallway"] * len(rects)
+    for i, t in zip(by_area, wanted, strict=True):
+        types[i] = str(t)
+    return types
+
+
+def _shared_edge(a: Rect, b: Rect) -> tuple[int, float, float] | None:
+    """(side of a facing b, lo, hi) of the segment a and b share, or None."""
+    eps = 1e-6
+    if abs(a.x1 - b.x0) < eps or abs(a.x0 - b.x1) < eps:
+        lo, hi = max(a.z0, b.z0), min(a.z1, b.z1)
+        return (1 if abs(a.x1 - b.x0) < eps else 3, lo, hi) if hi > lo else None
+    if abs(a.z1 - b.z0) < eps or abs(a.z0 - b.z1) < eps:
+        lo, hi = max(a.x0, b.x0), min(a.x1, b.x1)
+        return (2 if abs(a.z1 - b.z0) < eps else 0, lo, hi) if hi > lo else None
+    return None
+
+
+def _find(parent: list[int], i: int) -> int:
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
+
+
+def _place_doors(plans: list[_RoomPlan], rng: np.random.Generator) -> list[Door]:
+    """Spanning tree of the adjacency graph (bathrooms and laundry rooms tend to be leaves,
+    hallways hubs) plus a few extra doors between larger rooms."""
+    min_overlap = DOOR_WIDTH_RANGE[0] + 0.3
+    edges = []
+    for i, a in enumerate(plans):
+        for j in range(i + 1, len(plans)):
+            shared = _shared_edge(a.rect, plans[j].rect)
+            if shared is None or shared[2] - shared[1] < min_overlap:
+                continue
+            types = (a.type, plans[j].type)
+            weight = float(rng.random()) + 1.0 * sum(t in _SMALL_PRIVATE for t in types) \
+                - 0.5 * ("hallway" in types)
+            edges.append((weight, i, j, shared))
+    edges.sort(key=lambda e: e[0])
+    parent = list(range(len(plans)))
+    chosen = []
+    for _weight, i, j, shared in edges:
+        ri, rj = _find(parent, i), _find(parent, j)
+        if ri != rj:
+            parent[ri] = rj
+            chosen.append((i, j, shared))
+        elif (shared[2] - shared[1] >= 1.6 and rng.random() < 0.25
+              and not {plans[i].type, plans[j].type} & set(_SMALL_PRIVATE)):
+            chosen.append((i, j, shared))
+    if len({_find(parent, i) for i in range(len(plans))}) != 1:
+        raise RuntimeError("procgen: room adjacency graph is disconnected (a layout bug)")
+    doors = []
+    for i, j, (side, lo, hi) in chosen:
+        width = float(rng.uniform(DOOR_WIDTH_RANGE[0], min(DOOR_WIDTH_RANGE[1], hi - lo - 0.3)))
+        width = float(np.clip(round(width, 2), *DOOR_WIDTH_RANGE))
+        centre = float(rng.uniform(lo + 0.15 + width / 2, hi - 0.15 - width / 2))
+        opening = _Opening(side, centre - width / 2, centre + width / 2)
+        plans[i].openings.append(opening)
+        plans[j].openings.append(_Opening((side + 2) % 4, opening.lo, opening.hi))
+        r = plans[i].rect
+        line = {0: r.z0, 1: r.x1, 2: r.z1, 3: r.x0}[side]
+        normal = {0: (0.0, -1.0), 1: (1.0, 0.0), 2: (0.0, 1.0), 3: (-1.0, 0.0)}[side]
+        center = [line, 0.0, centre] if side in (1, 3) else [centre, 0.0, line]
+        doors.append(Door(id=len(doors), room_ids=(plans[i].id, plans[j].id), center=center,
+                          width=width, normal=normal))
+    return doors
+
+
+def _build_room_shell(builder: MeshBuilder, plan: _RoomPlan, jitter: np.ndarray) -> None:
+    floor_rgb, pattern, wall_rgb = ROOM_MATERIALS[plan.type]
+    builder.add_floor(plan.rect, np.clip(np.asarray(floor_rgb) + jitter, 0, 255), pattern)
+    wall = tuple(np.clip(np.asarray(wall_rgb) + jitter, 0, 255).astype(int))
+    r, t = plan.rect, WALL_THICKNESS
+    for side in range(4):
+        along_x = side in (0, 2)
+        a, b = (r.x0, r.x1) if along_x else (r.z0, r.z1)
+        cuts = sorted((o.lo, o.hi) for o in plan.openings if o.side == side)
+        spans, start = [], a
+        for lo, hi in cuts:
+            spans.append((start, lo, 0.0, WALL_HEIGHT))
+            spans.append((lo, hi, DOOR_HEIGHT, WALL_HEIGHT))  # lintel over the doorway
+            start = hi
+        spans.append((start, b, 0.0, WALL_HEIGHT))
+        for s0, s1, y0, y1 in spans:
+            if s1 - s0 < 1e-6:
+                continue
+            if side == 0:
+                part = box(s0, s1, y0, y1, r.z0, r.z0 + t, wall)
+            elif side == 2:
+                part = box(s0, s1, y0, y1, r.z1 - t, r.z1, wall)
+            elif side == 3:
+                part = box(r.x0, r.x0 + t, y0, y1, s0, s1, wall)
+            else:
+                part = box(r.x1 - t, r.x1, y0, y1, s0, s1, wall)
+            builder.add_part(part)
+
+
+# -- furniture placement ------------------------------------------------------------------------
+
+
+class _Occupancy:
+    """A room's 10 cm grid for the placement check: are all doorways still mutually reachable?"""
+
+    def __init__(self, plan: _RoomPlan) -> None:
+        r = plan.rect
+        self.xs = np.arange(r.x0 + GRID_CELL / 2, r.x1, GRID_CELL)
+        self.zs = np.arange(r.z0 + GRID_CELL / 2, r.z1, GRID_CELL)
+        self.gx, self.gz = np.meshgrid(self.xs, self.zs)
+        margin = WALL_THICKNESS + AGENT_CLEARANCE
+        free = ((self.gx > r.x0 + margin) & (self.gx < r.x1 - margin)
+                & (self.gz > r.z0 + margin) & (self.gz < r.z1 - margin))
+        self.probes = []
+        for o in plan.openings:
+            zone = _door_zone(plan.rect, o, depth=margin + GRID_CELL, widen=-AGENT_CLEARANCE)
+            free |= self._mask(zone)
+            mid = (o.lo + o.hi) / 2
+            depth = margin + 0.2
+            px, pz = {0: (mid, r.z0 + depth), 1: (r.x1 - depth, mid), 2: (mid, r.z1 - depth),
+                      3: (r.x0 + depth, mid)}[o.side]
+            self.probes.append((int(np.argmin(abs(self.zs - pz))), int(np.argmin(abs(self.xs - px)))))
+        self.free = free
+
+    def _mask(self, rect: Rect) -> np.ndarray:
+        return (self.gx > rect.x0) & (self.gx < rect.x1) & (self.gz > rect.z0) & (self.gz < rect.z1)
+
+    def allows(self, blockers: list[Rect]) -> bool:
+        free = self.free.copy()
+        for b in blockers:
+            free &= ~self._mask(b.shrink(-AGENT_CLEARANCE))
+        labels, _ = ndimage.label(free)
+        ids = {int(labels[p]) for p in self.probes}
+        if len(ids) != 1 or 0 in ids:
+            return False
+        return np.count_nonzero(labels == ids.pop()) >= 0.5 * np.count_nonzero(free)
+
+
+def _door_zone(room: Rect, o: _Opening, depth: float, widen: float) -> Rect:
+    lo, hi = o.lo - widen, o.hi + widen
+    return {0: Rect(lo, room.z0, hi, room.z0 + depth), 2: Rect(lo, room.z1 - depth, hi, room.z1),
+            3: Rect(room.x0, lo, room.x0 + depth, hi), 1: Rect(room.x1 - depth, lo, room.x1, hi)}[o.side]
+
+
+# wall side -> quarter turns that point the model's back (+z local) at that wall
+_TURNS_TO_SIDE = {0: 2, 1: 1, 2: 0, 3: 3}
+
+
+def _candidate(rng, inner: Rect, placement: str, w: float, d: float) -> tuple[int, float, float] | None:
+    """(quarter turns, centre x, centre z) of a random placement, or None if it cannot fit."""
+    if placement in ("center", "floor"):
+        turns = int(rng.integers(2)) if placement == "center" else 0
+        fw, fd = (d, w) if turns % 2 else (w, d)
+        if fw > inner.width or fd > inner.depth:
+            return None
+        jitter = 0.0 if placement == "floor" else 0.3
+        cx = (inner.x0 + inner.x1) / 2 + rng.uniform(-jitter, jitter)
+        cz = (inner.z0 + inner.z1) / 2 + rng.uniform(-jitter, jitter)
+        cx = float(np.clip(cx, inner.x0 + fw / 2, inner.x1 - fw / 2))
+        cz = float(np.clip(cz, inner.z0 + fd / 2, inner.z1 - fd / 2))
+        return turns, cx, cz
+    side = int(rng.integers(4))
+    turns = _TURNS_TO_SIDE[side]
+    fw, fd = (d, w) if turns % 2 else (w, d)
+    along_lo, along_hi, half = ((inner.x0, inner.x1, fw / 2) if side in (0, 2)
+                                else (inner.z0, inner.z1, fd / 2))
+    across, room_across = (fd, inner.depth) if side in (0, 2) else (fw, inner.width)
+    if along_hi - along_lo < 2 * half or across > room_across:
+        return None
+    if placement == "corner":
+        along = along_lo + half if rng.random() < 0.5 else along_hi - half
+    else:
+        along = float(rng.uniform(along_lo + half, along_hi - half))
+    if side == 0:
+        return turns, along, inner.z0 + fd / 2
+    if side == 2:
+        return turns, along, inner.z1 - fd / 2
+    if side == 3:
+        return turns, inner.x0 + fw / 2, along
+    return turns, inner.x1 - fw / 2, along
+
+
+def _furnish(plan: _RoomPlan, builder: MeshBuilder, objects: list[SceneObject],
+             rng: np.random.Generator) -> None:
+    occupancy = _Occupancy(plan)
+    for name, placement, probability in FURNISHING[plan.type]:
+        if rng.random() >= probability:
+            continue
+        required = probability >= 1.0
+        placed = _place_model(plan, name, placement, 200 if required else 30, occupancy,
+                              builder, objects, rng)
+        if not placed and required and name in FALLBACK_MODELS:
+            _place_model(plan, FALLBACK_MODELS[name], placement, 200, occupancy, builder, objects, rng)
+
+
+def _place_model(plan: _RoomPlan, name: str, placement: str, attempts: int, occupancy: _Occupancy,
+                 builder: MeshBuilder, objects: list[SceneObject], rng: np.random.Generator) -> bool:
+    """Try `attempts` random spots for model `name`; add it (mesh + objects) at the first valid
+    one. Returns whether it was placed."""
+    inner = plan.rect.shrink(WALL_THICKNESS + 0.02)
+    pieces, w, d = model_rug(rng, inner) if name == "rug" else MODELS[name](rng)
+    door_zones = [_door_zone(plan.rect, o, DOOR_ZONE_DEPTH, 0.15) for o in plan.openings]
+    for _ in range(attempts):
+        spot = _candidate(rng, inner, placement, w, d)
+        if spot is None:
+            return False
+        turns, cx, cz = spot
+        fw, fd = (d, w) if turns % 2 else (w, d)
+        foot = Rect(cx - fw / 2, cz - fd / 2, cx + fw / 2, cz + fd / 2)
+        if placement != "floor":
+            if any(foot.intersects(z) for z in door_zones):
+                continue
+            if any(foot.shrink(-ITEM_GAP).intersects(b) for b in plan.blockers):
+                continue
+            if not occupancy.allows([*plan.blockers, foot]):
+                continue
+            plan.blockers.append(foot)
+        offset = np.array([cx, 0.0, cz])
+        for category, color, parts in pieces:
+            placed = [place_part(p, turns, offset) for p in parts]
+            for p in placed:
+                builder.add_part(p)
+            lows, highs = zip(*(part_bounds(p) for p in placed), strict=True)
+            objects.append(SceneObject(id=len(objects), category=category, color=color,
+                                       room_id=plan.id, bbox_min=np.min(lows, axis=0),
+                                       bbox_max=np.max(highs, axis=0)))
+        return True
+    return False
+
+def generate_house(seed: int) -> Scene:
+    """A house fully determined by `seed` (a non-negative int); name `house_<seed>`."""
+    if int(seed) < 0:
+        raise ValueError(f"generate_house: seed must be >= 0, got {seed}")
+    rng = np.random.default_rng(int(seed))
+    rects, hallways = _split_footprint(rng)
+    types = _assign_types(rects, hallways, rng)
+    plans = [_RoomPlan(id=i, rect=r, type=t) for i, (r, t) in enumerate(zip(rects, types, strict=True))]
+    doors = _place_doors(plans, rng)
+    builder = MeshBuilder()
+    objects: list[SceneObject] = []
+    for plan in plans:
+        _build_room_shell(builder, plan, rng.integers(-8, 9, size=3))
+    for plan in plans:
+        _furnish(plan, builder, objects, rng)
+    mesh, colors = builder.build()
+    rooms = [Room(id=p.id, type=p.type, polygon=p.rect.polygon(), floor_y=0.0, level=0) for p in plans]
+    return Scene(name=f"house_{int(seed):04d}", mesh=mesh, face_colors=colors, rooms=rooms,
+                 objects=objects, doors=doors, ceiling_height=WALL_HEIGHT)
