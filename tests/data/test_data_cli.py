@@ -52,3 +52,13 @@ def test_stats_prints_the_table_beside_the_real_val_unseen(tiny_benchmark, r2r_c
 def test_generate_rejects_an_unknown_profile(tmp_path):
     result = runner.invoke(app, ["data", "generate", "--profile", "huge", "--out", str(tmp_path)])
     assert result.exit_code != 0 and "unknown profile" in result.output
+
+
+def test_stats_reports_language_divergences_against_the_reference(tiny_benchmark):
+    reference = tiny_benchmark / "val_seen" / "val_seen.json.gz"
+    result = runner.invoke(app, ["data", "stats", str(tiny_benchmark / "val_unseen" / "val_unseen.json.gz"),
+                                 "--reference", str(reference)])
+    assert result.exit_code == 0, result.output
+    for label in ("distinct words", "10 most frequent openings", "three-word phrases", "unigram Jensen-Shannon",
+                  "bigram Jensen-Shannon"):
+        assert label in " ".join(result.output.split()), label

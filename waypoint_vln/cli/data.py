@@ -1,7 +1,9 @@
 """`waypoint-vln data ...`: generate the built-in benchmark, validate and summarise split files.
 
 Statistics (docs/data.md defines each): episodes, scenes, trajectories, geodesic path length (m),
-words per instruction, reference-path points, ground-truth actions, vocabulary coverage.
+words per instruction, reference-path points, ground-truth actions, vocabulary coverage, and the
+language of the instructions (distinct words, sentence openings, distinct three-word phrases,
+unigram / bigram Jensen-Shannon divergence to the reference split).
 """
 
 from __future__ import annotations
@@ -31,10 +33,13 @@ def split_files(path: Path) -> list[tuple[str, Path]]:
     raise typer.BadParameter(f"{path}: no split file here (expected DIR/<split>/<split>{SPLIT_SUFFIX} or a split file)")
 
 
-def split_statistics(episodes, vocab, ground_truth=None) -> dict:
-    """Summary numbers of one split (keys and definitions in docs/data.md); None where undefined."""
+def split_statistics(episodes, vocab, ground_truth=None, reference=None) -> dict:
+    """Summary numbers of one split (keys and definitions in docs/data.md); None where undefined.
+    `reference`: the `CorpusCounts` of the reference split (the divergences are None without it);
+    the key "counts" holds this split's own `CorpusCounts`."""
     import numpy as np
 
+    from waypoint_vln.data.language import CorpusCounts, jensen_shannon_bits
     from waypoint_vln.data.vocab import PAD_INDEX, UNK_INDEX
 
     def mean(values):
@@ -48,6 +53,8 @@ def split_statistics(episodes, vocab, ground_truth=None) -> dict:
     tokens = np.array([t for e in episodes for t in e.instruction.instruction_tokens if t != PAD_INDEX], dtype=np.int64)
     used = np.unique(tokens[(tokens != UNK_INDEX) & (tokens >= 0) & (tokens < len(vocab))]) if len(tokens) else tokens
     with_path = [len(e.reference_path) for e in episodes if e.reference_path]
+    counts = CorpusCounts.of(e.instruction.instruction_text for e in episodes)
+    top_opening = counts.openings.most_common(1)
     return {
         "episodes": len(episodes),
         "scenes": len({e.scene_id for e in episodes}),
@@ -63,6 +70,14 @@ def split_statistics(episodes, vocab, ground_truth=None) -> dict:
         "vocab_words_used": int(len(used)),
         "vocab_coverage": float(len(used) / (len(vocab) - 2)) if len(vocab) > 2 else None,
         "unk_token_rate": float(np.mean(tokens == UNK_INDEX)) if len(tokens) else None,
+        "distinct_words": len(counts.unigrams),
+        "sentences_mean": counts.sentence_count / len(episodes) if episodes else None,
+        "top_openings_share": counts.top_opening_share(),
+        "top_opening": f"{top_opening[0][0]} ({top_opening[0][1] / counts.sentence_count:.1%})" if top_opening else None,
+        "distinct_trigram_share": counts.distinct_trigram_share(),
+        "unigram_jsd_bits": jensen_shannon_bits(counts.unigrams, reference.unigrams) if reference else None,
+        "bigram_jsd_bits": jensen_shannon_bits(counts.bigrams, reference.bigrams) if reference else None,
+        "counts": counts,
     }
 
 
@@ -81,16 +96,24 @@ _ROWS = (
     ("vocab_words_used", "vocabulary words used", "{:.0f}"),
     ("vocab_coverage", "vocabulary coverage (of words 2..V-1)", "{:.1%}"),
     ("unk_token_rate", "UNK share of tokens", "{:.2%}"),
+    ("distinct_words", "distinct words", "{:.0f}"),
+    ("sentences_mean", "sentences per instruction, mean", "{:.2f}"),
+    ("top_openings_share", "share of sentences opened by the 10 most frequent openings", "{:.1%}"),
+    ("top_opening", "most frequent opening (share of sentences)", "{}"),
+    ("distinct_trigram_share", "distinct three-word phrases / all", "{:.3f}"),
+    ("unigram_jsd_bits", "unigram Jensen-Shannon divergence to the reference (bits)", "{:.3f}"),
+    ("bigram_jsd_bits", "bigram Jensen-Shannon divergence to the reference (bits)", "{:.3f}"),
 )
 
 
-def _load_stats(name: str, path: Path) -> dict:
+def _load_stats(name: str, path: Path, reference=None) -> dict:
+    """`split_statistics` of the split file `path` (with its ground truth when present)."""
     from waypoint_vln.data.episodes import read_episodes, read_ground_truth
 
     episodes, vocab = read_episodes(path)
     gt_path = path.with_name(f"{name}_gt{SPLIT_SUFFIX}")
     ground_truth = read_ground_truth(gt_path) if gt_path.is_file() else None
-    return split_statistics(episodes, vocab, ground_truth)
+    return split_statistics(episodes, vocab, ground_truth, reference)
 
 
 def register(app: typer.Typer) -> None:
@@ -176,13 +199,18 @@ def register(app: typer.Typer) -> None:
         from rich.console import Console
         from rich.table import Table
 
-        columns = [(name, _load_stats(name, file)) for name, file in split_files(path)]
+        files = split_files(path)
+        reference_column = []
         if reference is not None:
             references = split_files(reference)
             if len(references) != 1:
                 raise typer.BadParameter(f"--reference {reference}: expected one split file, found {len(references)} splits")
             (ref_name, ref_file), = references
-            columns.append((f"reference: {ref_name}", _load_stats(ref_name, ref_file)))
+            ref_stats = _load_stats(ref_name, ref_file)
+            ref_stats.update(unigram_jsd_bits=0.0, bigram_jsd_bits=0.0)  # a split's divergence to itself
+            reference_column = [(f"reference: {ref_name}", ref_stats)]
+        ref_counts = reference_column[0][1]["counts"] if reference_column else None
+        columns = [(name, _load_stats(name, file, ref_counts)) for name, file in files] + reference_column
         table = Table(title=f"split statistics: {path}")
         table.add_column("statistic")
         for name, _ in columns:
