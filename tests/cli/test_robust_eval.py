@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from cli_helpers import assert_clean_error, assert_ok, invoke
 
-from waypoint_vln.data.episodes import load_split
+from waypoint_vln.builtin.benchmark import BENCHMARK_VERSION
+from waypoint_vln.data.episodes import BENCHMARK_VERSION_KEY, load_split
 from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate
 from waypoint_vln.eval.motion_model import MotionModel, MotionModelError
 from waypoint_vln.eval.run_dir import EPISODES_FILE, read_episode_log
@@ -196,6 +197,45 @@ def test_a_checkpoint_whose_weights_do_not_load_prints_one_line(tiny_dir, tmp_pa
     out = tmp_path / "run"
     assert_clean_error(invoke("eval", "--checkpoint", path, "--data", tiny_dir, "--out", out, "--workers", workers), "ckpt.pt")
     assert not out.exists()
+
+
+def _small_checkpoint(path, benchmark: dict):
+    """A loadable (untrained) 32 px policy checkpoint whose training data had `benchmark`."""
+    import torch
+
+    from waypoint_vln.data.vocab import r2r_vocab
+    from waypoint_vln.models.wpn import ModelConfig, WaypointPolicy
+
+    config = ModelConfig(rgb_size=32, depth_size=32, compact_channels=[4, 8], hidden_size=16, instruction_hidden_size=8,
+                         attention_size=8, rgb_feature_size=8, depth_feature_size=8, summary_size=8, context_size=8)
+    policy = WaypointPolicy(config, torch.zeros(len(r2r_vocab()), 50), load_pretrained=False)
+    return policy.save(path, benchmark=benchmark)
+
+
+def _without_version(raw):
+    del raw[BENCHMARK_VERSION_KEY]
+
+
+@pytest.mark.parametrize(("trained", "change", "refused"), [
+    ({"version": "0"}, None, True),                   # trained on another version of the built-in benchmark
+    ({"version": BENCHMARK_VERSION}, None, False),    # the same version
+    ({}, None, False),                                # a checkpoint written before versions were recorded
+    ({"version": None}, None, False),                 # trained on data without a version (real R2R-CE)
+    ({"version": "0"}, _without_version, False),      # evaluated on data without a version (real R2R-CE)
+])
+def test_eval_refuses_a_checkpoint_of_another_benchmark_version(tiny_dir, broken_copy, tmp_path, trained, change, refused):
+    data = tiny_dir if change is None else broken_copy(change)
+    path = _small_checkpoint(tmp_path / "ckpt.pt", trained)
+    out = tmp_path / "run"
+    args = ["eval", "--checkpoint", path, "--data", data, "--split", SPLIT, "--out", out, "--no-sct", "--max-episodes", "1"]
+    if refused:
+        line = assert_clean_error(invoke(*args), "ckpt.pt", "benchmark version 0", f"version {BENCHMARK_VERSION}",
+                                  "--allow-benchmark-mismatch")
+        assert SPLIT in line
+        assert not out.exists()
+        args.append("--allow-benchmark-mismatch")
+    assert_ok(invoke(*args))
+    assert len(read_episode_log(out / EPISODES_FILE)) == 1
 
 
 def test_compare_on_missing_empty_and_wrong_run_dirs(intact_run, tmp_path):

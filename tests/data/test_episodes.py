@@ -8,12 +8,14 @@ import numpy as np
 import pytest
 
 from waypoint_vln.data.episodes import (
+    BENCHMARK_VERSION_KEY,
     EpisodeFormatError,
     GroundTruth,
     episode_from_json,
     load_split,
     read_episodes,
     read_ground_truth,
+    read_split_file,
     validate,
     write_episodes,
     write_split,
@@ -47,10 +49,26 @@ def test_real_splits_load_and_round_trip_byte_for_byte(real_raw, r2r_ce_dir, tmp
     total = 0
     for split, raw in real_raw.items():
         loaded = load_split(r2r_ce_dir, split)
+        assert loaded.benchmark_version is None
         total += len(loaded.episodes)
         out = write_episodes(tmp_path / f"{split}.json.gz", loaded.episodes, loaded.vocab)
         assert json.dumps(read_json(out)) == json.dumps(raw), split
     assert total == 16844
+
+
+def test_the_benchmark_version_is_an_extra_key_read_back_or_refused(tmp_path, make_episode):
+    episodes, vocab = [make_episode(1)], r2r_vocab()
+    path, _ = write_split(tmp_path, "train", episodes, vocab, benchmark_version="7")
+    raw = read_json(path)
+    assert raw[BENCHMARK_VERSION_KEY] == "7" and set(raw) == {"episodes", "instruction_vocab", BENCHMARK_VERSION_KEY}
+    assert load_split(tmp_path, "train").benchmark_version == "7"
+    assert read_split_file(path).episodes == read_episodes(path)[0] == episodes
+    write_split(tmp_path, "train", episodes, vocab)
+    assert BENCHMARK_VERSION_KEY not in read_json(path) and load_split(tmp_path, "train").benchmark_version is None
+    for bad in (7, "", ["7"]):
+        write_json(path, {**raw, BENCHMARK_VERSION_KEY: bad})
+        with pytest.raises(EpisodeFormatError, match=r"train.json.gz: file: field 'benchmark_version': expected a non-empty string"):
+            load_split(tmp_path, "train")
 
 
 def test_real_ground_truth_round_trip(r2r_ce_dir, tmp_path):

@@ -4,6 +4,7 @@ the resume checks (trainer kind, resume state)."""
 import pytest
 import torch
 
+from waypoint_vln.builtin.benchmark import BENCHMARK_VERSION
 from waypoint_vln.config import ConfigError, to_dict
 from waypoint_vln.fileio import DataFileError
 from waypoint_vln.models.checkpoint import Checkpoint
@@ -22,7 +23,8 @@ def test_a_trainer_checkpoint_records_the_run(tiny_data, tmp_path):
     assert ckpt.trainer == "il" and ckpt.seed == 5 and ckpt.experiment == to_dict(cfg)
     assert ckpt.model_config == ckpt.experiment["model"]
     identity = {k: v for k, v in ckpt.benchmark.items() if k != "profile"}
-    assert identity == {"data_dir": str(tiny_data), "split": "train", "episodes": len(trainer.train_split.episodes), "seed": 0}
+    assert identity == {"data_dir": str(tiny_data), "split": "train", "episodes": len(trainer.train_split.episodes), "seed": 0,
+                        "version": BENCHMARK_VERSION}
     assert ckpt.benchmark["profile"]["name"] == "tiny"
     assert ckpt.counters == {"epochs": 0, "gradient_steps": 0, "samples": 0}
     assert ckpt.metrics == {"best_spl": -1.0, "best_success": 0.0, "best_step": -1}

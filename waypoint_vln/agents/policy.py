@@ -111,6 +111,8 @@ class PolicyAgentFactory:
     model_config: ModelConfig = field(init=False, repr=False, compare=False)
     trained_success_distance: float | None = field(init=False, repr=False, compare=False)
     """The success radius (metres) of the env the checkpoint was trained in (None when not recorded)."""
+    trained_benchmark_version: str | None = field(init=False, repr=False, compare=False)
+    """The benchmark version of the checkpoint's training data (None when unknown)."""
 
     def __post_init__(self) -> None:
         if self.navigator not in ("cn", "dn"):
@@ -127,6 +129,7 @@ class PolicyAgentFactory:
         object.__setattr__(self, "model_config", config)
         trained = (ckpt.experiment.get("env") or {}).get("success_distance")
         object.__setattr__(self, "trained_success_distance", None if trained is None else float(trained))
+        object.__setattr__(self, "trained_benchmark_version", ckpt.benchmark.get("version"))
 
     @property
     def rgb_size(self) -> int:

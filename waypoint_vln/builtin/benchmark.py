@@ -6,7 +6,11 @@ Layout written under `out_dir` (the same as VLN-CE, so every loader works on eit
 - `test/test.json.gz` without goals, reference paths or `info` (like VLN-CE), and the withheld
   answers as the ordinary split `test_withheld/` (same episodes with goals, plus ground truth), so
   the test split can still be scored locally;
-- `benchmark.json`: profile, seed, scene lists per split and counts.
+- `benchmark.json`: benchmark version, profile, seed, scene lists per split and counts.
+
+Every split file carries `BENCHMARK_VERSION` under `data.episodes.BENCHMARK_VERSION_KEY`
+(VLN-CE readers ignore the extra key); checkpoints record it, and `eval --checkpoint` refuses data
+of another version.
 
 Splits: train / val_seen share the training scenes (val_seen paths are new: neither end within
 1 m of a train path's); val_unseen and test use scenes of their own. Per path: start and goal in
@@ -42,6 +46,10 @@ from waypoint_vln.sim.agent import AgentState, heading_to_quaternion, move_forwa
 from waypoint_vln.sim.simulator import Simulator
 from waypoint_vln.task import FORWARD_STEP_M, NUM_TURN_HEADINGS, SUCCESS_DISTANCE, TURN_STEP_RAD
 
+BENCHMARK_VERSION = "1"
+"""Version of the generator's output. Bump it (and add the new `tiny` digest to
+tests/builtin/test_benchmark_version.py) with every change that changes any generated file for
+some profile and seed: houses, paths, instructions, ground truth or the file layout."""
 SPLITS = ("train", "val_seen", "val_unseen", "test")
 WITHHELD_SPLIT = "test_withheld"
 MIN_GEODESIC, MAX_GEODESIC = 5.0, 20.0
@@ -352,7 +360,8 @@ def _episodes(split: str, scene_paths: list[tuple[str, list[PathRecord]]], next_
 def generate_benchmark(out_dir: str | Path, profile: str | Profile = "tiny", seed: int = 0, workers: int = 2,
                        progress: Callable[[int, int], None] | None = None) -> dict:
     """Generate the benchmark into `out_dir` (see the module docstring); returns the summary
-    written to `out_dir/benchmark.json` (per split: scene ids, episodes, paths and `paths_short`,
+    written to `out_dir/benchmark.json` (`benchmark_version`, `profile`, `seed`, and per split:
+    scene ids, episodes, paths and `paths_short`,
     the paths the profile asked for but the scenes did not yield). `progress(done, total)` is
     called after every scene."""
     profile = PROFILES[profile] if isinstance(profile, str) else profile
@@ -373,17 +382,17 @@ def generate_benchmark(out_dir: str | Path, profile: str | Profile = "tiny", see
                     progress(i + 1, len(jobs))
     results.sort(key=lambda r: r[0])
     vocab = r2r_vocab()
-    summary: dict = {"profile": asdict(profile), "seed": seed, "splits": {}}
+    summary: dict = {"benchmark_version": BENCHMARK_VERSION, "profile": asdict(profile), "seed": seed, "splits": {}}
     trajectory = 1
     for split in SPLITS:
         scene_paths = [(scene_id, paths[split]) for _, scene_id, paths in results if split in paths]
         episodes, gt, trajectory_after = _episodes(split, scene_paths, trajectory, with_goals=split != "test")
         if split == "test":
-            write_split(out_dir, split, episodes, vocab)
+            write_split(out_dir, split, episodes, vocab, benchmark_version=BENCHMARK_VERSION)
             withheld, withheld_gt, _ = _episodes(split, scene_paths, trajectory, with_goals=True)
-            write_split(out_dir, WITHHELD_SPLIT, withheld, vocab, withheld_gt)
+            write_split(out_dir, WITHHELD_SPLIT, withheld, vocab, withheld_gt, BENCHMARK_VERSION)
         else:
-            write_split(out_dir, split, episodes, vocab, gt)
+            write_split(out_dir, split, episodes, vocab, gt, BENCHMARK_VERSION)
         trajectory = trajectory_after
         wanted = sum(profile.paths_for(k).get(split, 0) for k in range(profile.scene_count))
         found = sum(len(p) for _, p in scene_paths)

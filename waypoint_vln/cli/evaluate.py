@@ -40,6 +40,7 @@ def register(app: typer.Typer) -> None:
         compare: Annotated[bool, typer.Option("--compare", help="Print a side-by-side table of the RUNS directories and write its HTML page to --out (default <RUN1>/report/compare/).")] = False,
         overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the results of an earlier run in --out (its report included).")] = False,
         resume: Annotated[bool, typer.Option("--resume", help="Continue an interrupted run in --out (same options): finished episodes are kept.")] = False,
+        allow_benchmark_mismatch: Annotated[bool, typer.Option("--allow-benchmark-mismatch", help="With --checkpoint: evaluate even when the checkpoint was trained on another benchmark version than --data's split.")] = False,
     ) -> None:
         """Evaluate an agent on a split: writes episodes.jsonl, summary.json/.md, predictions.json."""
         from rich.console import Console
@@ -76,7 +77,7 @@ def register(app: typer.Typer) -> None:
         with stop_on_sigterm("eval") as stop:
             try:
                 summary = _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes,
-                                    dtw, sct, rrt_iterations, sct_cache, existing)
+                                    dtw, sct, rrt_iterations, sct_cache, existing, allow_benchmark_mismatch)
             except Stopped:
                 from waypoint_vln.eval.run_dir import EPISODES_FILE, read_episode_log
 
@@ -107,11 +108,16 @@ def register(app: typer.Typer) -> None:
 
 
 def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, out, robot, max_episodes, dtw, sct, rrt_iterations, sct_cache,
-              existing) -> dict:
+              existing, allow_benchmark_mismatch) -> dict:
     import os
 
     from waypoint_vln.data.episodes import load_split
-    from waypoint_vln.eval.evaluator import EvalConfig, builtin_agent, evaluate
+    from waypoint_vln.eval.evaluator import (
+        EvalConfig,
+        builtin_agent,
+        check_benchmark_version,
+        evaluate,
+    )
 
     if checkpoint is not None:
         from waypoint_vln.agents.policy import policy_agent_factory
@@ -137,6 +143,9 @@ def _evaluate(agent, checkpoint, navigator, instruction, data, split, workers, o
     from waypoint_vln.eval.motion_model import MotionModel
 
     MotionModel.load(robot)
+    episodes = load_split(data, split)
+    if checkpoint is not None and not allow_benchmark_mismatch:
+        check_benchmark_version(checkpoint, factory.trained_benchmark_version, episodes)
     factory()   # a checkpoint whose weights do not load fails here, before --out is touched
-    return evaluate(factory, load_split(data, split), out, config, workers=workers, max_episodes=max_episodes,
+    return evaluate(factory, episodes, out, config, workers=workers, max_episodes=max_episodes,
                     sct_cache=sct_cache, description=description, existing=existing)

@@ -1,7 +1,8 @@
 """VLN-CE episodes: dataclasses, `{split}.json.gz` / `{split}_gt.json.gz` read / write / validate.
 
 File layout (VLN-CE R2R v1-3): `data_dir/{split}/{split}.json.gz` holds
-`{"episodes": [...], "instruction_vocab": {...}}`; `data_dir/{split}/{split}_gt.json.gz` holds
+`{"episodes": [...], "instruction_vocab": {...}}` (the built-in benchmark adds
+`"benchmark_version"`, `BENCHMARK_VERSION_KEY`; VLN-CE's files lack it); `data_dir/{split}/{split}_gt.json.gz` holds
 `{str(episode_id): {"locations", "actions", "forward_steps"}}` (absent for the real train / test
 splits); scenes live at `data_dir/scenes/<scene_id>`. Positions are [x, y, z] metres (y up),
 rotations quaternions [x, y, z, w]. Reading then writing a file reproduces the same JSON value
@@ -26,6 +27,9 @@ from waypoint_vln.geometry import wrap_angle
 from waypoint_vln.task import SUCCESS_DISTANCE
 
 TEST_SPLIT = "test"
+BENCHMARK_VERSION_KEY = "benchmark_version"
+"""Top-level key of a split file written by a benchmark generator: the version of the generator's
+output (a non-empty string). VLN-CE's R2R files have no such key; readers then see None."""
 """The split whose episodes carry no goals (VLN-CE's leaderboard split)."""
 QUATERNION_TOLERANCE = 1e-3
 """Allowed | |q| - 1 | of `start_rotation`."""
@@ -132,6 +136,17 @@ class Split:
     vocab: Vocab
     ground_truth: dict[str, GroundTruth]
     scenes_dir: Path
+    benchmark_version: str | None = None
+    """The split file's `BENCHMARK_VERSION_KEY` (None for files without it, e.g. real R2R-CE)."""
+
+
+@dataclass
+class SplitFile:
+    """The content of one `{split}.json.gz`."""
+
+    episodes: list[Episode]
+    vocab: Vocab
+    benchmark_version: str | None
 
 
 # ---------------------------------------------------------------- parsing
@@ -204,7 +219,13 @@ def episode_from_json(obj: Any, file: str | Path = "<episode>") -> Episode:
 
 
 def read_episodes(path: str | Path, problems: list[EpisodeFormatError] | None = None) -> tuple[list[Episode], Vocab]:
-    """Episodes and vocabulary of a `{split}.json.gz`.
+    """Episodes and vocabulary of a `{split}.json.gz` (`read_split_file` without the version)."""
+    content = read_split_file(path, problems)
+    return content.episodes, content.vocab
+
+
+def read_split_file(path: str | Path, problems: list[EpisodeFormatError] | None = None) -> SplitFile:
+    """Episodes, vocabulary and benchmark version of a `{split}.json.gz`.
 
     Raises the first `EpisodeFormatError`; when `problems` is a list, malformed episodes are
     appended to it and skipped instead (file-level problems still raise).
@@ -222,6 +243,9 @@ def read_episodes(path: str | Path, problems: list[EpisodeFormatError] | None = 
         vocab = Vocab.from_json(obj["instruction_vocab"], source=f"{path}: instruction_vocab")
     except VocabError as e:
         raise EpisodeFormatError(path, None, "instruction_vocab", str(e)) from e
+    version = obj.get(BENCHMARK_VERSION_KEY)
+    if version is not None and (not isinstance(version, str) or not version):
+        raise EpisodeFormatError(path, None, BENCHMARK_VERSION_KEY, f"expected a non-empty string, got {version!r}")
     episodes = []
     for raw in obj["episodes"]:
         try:
@@ -230,12 +254,15 @@ def read_episodes(path: str | Path, problems: list[EpisodeFormatError] | None = 
             if problems is None:
                 raise
             problems.append(e)
-    return episodes, vocab
+    return SplitFile(episodes, vocab, version)
 
 
-def write_episodes(path: str | Path, episodes: list[Episode], vocab: Vocab) -> Path:
-    """Write a VLN-CE `{split}.json.gz` atomically."""
-    return write_json(path, {"episodes": [e.to_json() for e in episodes], "instruction_vocab": vocab.to_json()})
+def write_episodes(path: str | Path, episodes: list[Episode], vocab: Vocab, benchmark_version: str | None = None) -> Path:
+    """Write a VLN-CE `{split}.json.gz` atomically (with `BENCHMARK_VERSION_KEY` when a version is given)."""
+    content: dict[str, Any] = {"episodes": [e.to_json() for e in episodes], "instruction_vocab": vocab.to_json()}
+    if benchmark_version is not None:
+        content[BENCHMARK_VERSION_KEY] = benchmark_version
+    return write_json(path, content)
 
 
 def read_ground_truth(path: str | Path) -> dict[str, GroundTruth]:
@@ -431,7 +458,8 @@ def load_split(data_dir: str | Path, split: str, check: bool = True) -> Split:
     episodes_path, gt_path = split_paths(data_dir, split)
     if not episodes_path.is_file():
         raise FileNotFoundError(f"{episodes_path}: split file not found (expected data_dir/{split}/{split}.json.gz)")
-    episodes, vocab = read_episodes(episodes_path)
+    content = read_split_file(episodes_path)
+    episodes, vocab = content.episodes, content.vocab
     ground_truth = read_ground_truth(gt_path) if gt_path.is_file() else {}
     scenes_dir = Path(data_dir) / "scenes"
     if check:
@@ -442,7 +470,7 @@ def load_split(data_dir: str | Path, split: str, check: bool = True) -> Split:
     else:
         problems = content_problems(episodes, vocab, file=episodes_path, split=split)
     raise_first(problems, episodes_path)
-    return Split(split, episodes, vocab, ground_truth, scenes_dir)
+    return Split(split, episodes, vocab, ground_truth, scenes_dir, content.benchmark_version)
 
 
 def raise_first(problems: list[EpisodeFormatError], file: str | Path) -> None:
@@ -454,10 +482,12 @@ def raise_first(problems: list[EpisodeFormatError], file: str | Path) -> None:
 
 
 def write_split(data_dir: str | Path, split: str, episodes: list[Episode], vocab: Vocab,
-                ground_truth: dict[str, GroundTruth] | None = None) -> tuple[Path, Path | None]:
-    """Write `data_dir/{split}/{split}.json.gz` (+ `_gt.json.gz` when ground truth is given)."""
+                ground_truth: dict[str, GroundTruth] | None = None,
+                benchmark_version: str | None = None) -> tuple[Path, Path | None]:
+    """Write `data_dir/{split}/{split}.json.gz` (+ `_gt.json.gz` when ground truth is given; the
+    benchmark version, when given, goes into the split file)."""
     episodes_path, gt_path = split_paths(data_dir, split)
-    write_episodes(episodes_path, episodes, vocab)
+    write_episodes(episodes_path, episodes, vocab, benchmark_version)
     if ground_truth is None:
         return episodes_path, None
     return episodes_path, write_ground_truth(gt_path, ground_truth)

@@ -51,8 +51,10 @@ class Checkpoint:
     seed: int | None = None
     """Root of the run's seed tree."""
     benchmark: dict[str, Any] = field(default_factory=dict)
-    """Identity of the training data: `data_dir`, `split`, `episodes` and, when the data directory
-    has a `benchmark.json` (a generated benchmark), its `profile` (dict) and `seed`."""
+    """Identity of the training data: `data_dir`, `split`, `episodes`, `version` (the split file's
+    benchmark version; None for data without one, e.g. real R2R-CE; absent in checkpoints written
+    before versions were recorded) and, when the data directory has a `benchmark.json` (a
+    generated benchmark), its `profile` (dict) and `seed`."""
     counters: dict[str, int] = field(default_factory=dict)
     """Training progress, e.g. `epochs`, `gradient_steps`, `samples` (IL); `update`, `env_steps`,
     `world_size` (PPO)."""

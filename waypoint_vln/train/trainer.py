@@ -67,7 +67,8 @@ def evaluate_policy(policy: WaypointPolicy, envs: list, episode_ids: list,
 
 def benchmark_identity(cfg: ExperimentConfig, split: Split) -> dict[str, Any]:
     """What identifies the training data in a checkpoint (`Checkpoint.benchmark`)."""
-    identity: dict[str, Any] = {"data_dir": str(cfg.data_dir), "split": split.name, "episodes": len(split.episodes)}
+    identity: dict[str, Any] = {"data_dir": str(cfg.data_dir), "split": split.name, "episodes": len(split.episodes),
+                                "version": split.benchmark_version}
     manifest = Path(cfg.data_dir) / "benchmark.json"
     if manifest.is_file():
         info = read_json(manifest)
