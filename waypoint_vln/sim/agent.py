@@ -80,8 +80,9 @@ def move_forward(grid: WalkableGrid, state: AgentState, distance: float,
     replaced by its component along the obstacle boundary (the step minus its part into the
     wall, else its x or z component alone), so the agent glides along walls. `collided` is True
     when any sub-step was blocked. A start off the walkable area is snapped first. The result is
-    always on the walkable area; y follows the floor. `move_forward_path` also returns the
-    positions passed.
+    always on the walkable area; y follows the floor, up and down stairs on a grid of several
+    levels (`WalkableGrid.surface_cells`; `distance` is measured in the x-z plane).
+    `move_forward_path` also returns the positions passed.
     """
     end, collided, _ = move_forward_path(grid, state, distance, allow_sliding)
     return end, collided
@@ -104,38 +105,52 @@ def move_forward_path(grid: WalkableGrid, state: AgentState, distance: float,
     blocked = int(np.argmin(free)) if not free.all() else count
     visited = path[:blocked + 1]
     collided = blocked < count
+    if grid.levels > 1:
+        visited[:, 1] = grid.floor_y[grid.surface_cells(visited)]
     if collided and allow_sliding:
-        visited = np.vstack([visited, _slide_remaining(grid, path[blocked], step, count - blocked)])
-    rows, cols = grid.world_to_cell(visited)
-    visited[:, 1] = grid.floor_y[rows, cols]
+        visited = np.vstack([visited, _slide_remaining(grid, visited[-1], step, count - blocked)])
+    visited[:, 1] = grid.floor_y[grid.surface_cells(visited)]
     return AgentState(visited[-1], state.heading), collided, visited
 
 
 def _slide_remaining(grid: WalkableGrid, position: np.ndarray, step: np.ndarray, steps: int) -> np.ndarray:
     """Take `steps` sub-steps of `step` from `position`, sliding each blocked one along the wall;
-    returns the positions float64[k, 3] after each sub-step taken (k <= steps; y unchanged)."""
-    walkable, normals = grid.walkable, grid.boundary_normals
-    rows, cols = walkable.shape
+    returns the positions float64[k, 3] after each sub-step taken (k <= steps; y: the start's,
+    the caller sets the floor). On several levels each position is on the level nearest to the
+    floor reached so far and no sub-step climbs more than `max_climb`."""
+    walkable, normals, floor_y = grid.walkable, grid.boundary_normals, grid.floor_y
+    rows, cols, levels = grid.level_rows, walkable.shape[1], grid.levels
     ox, oz, inv = grid.origin[0], grid.origin[1], 1.0 / grid.cell
-    x, z = float(position[0]), float(position[2])
+    x, z, y = float(position[0]), float(position[2]), float(position[1])
     sx, sz = float(step[0]), float(step[2])
     taken: list[tuple[float, float]] = []
     def cell(px: float, pz: float) -> tuple[int, int] | None:
         r, c = math.floor((pz - oz) * inv + 0.5), math.floor((px - ox) * inv + 0.5)
-        return (r, c) if 0 <= r < rows and 0 <= c < cols else None
+        if not (0 <= r < rows and 0 <= c < cols):
+            return None
+        return (r, c) if levels == 1 else (int(grid.rows_near_height(r, c, y)), c)
 
     def free(px: float, pz: float) -> bool:
-        """Walkable, and reached from (x, z) without squeezing past a blocked corner."""
+        """Walkable, reached from (x, z) without squeezing past a blocked corner (and, on
+        several levels, without climbing more than `max_climb`)."""
         rc = cell(px, pz)
         if rc is None or not walkable[rc]:
+            return False
+        if levels > 1 and not abs(float(floor_y[rc]) - y) <= grid.max_climb + 1e-6:
             return False
         r0, c0 = cell(x, z)
         return rc[0] == r0 or rc[1] == c0 or bool(walkable[r0, rc[1]] or walkable[rc[0], c0])
 
+    def advance(px: float, pz: float) -> None:
+        nonlocal x, z, y
+        if levels > 1:
+            y = float(floor_y[cell(px, pz)])
+        x, z = px, pz
+        taken.append((x, z))
+
     for _ in range(steps):
         if free(x + sx, z + sz):
-            x, z = x + sx, z + sz
-            taken.append((x, z))
+            advance(x + sx, z + sz)
             continue
         options = [(sx, 0.0), (0.0, sz)]
         rc = cell(x + sx, z + sz) or cell(x, z)
@@ -148,8 +163,7 @@ def _slide_remaining(grid: WalkableGrid, position: np.ndarray, step: np.ndarray,
         options.sort(key=lambda v: -(v[0] * sx + v[1] * sz))
         for dx, dz in options:
             if dx * sx + dz * sz > 1e-12 and free(x + dx, z + dz):
-                x, z = x + dx, z + dz
-                taken.append((x, z))
+                advance(x + dx, z + dz)
                 break
         else:
             break

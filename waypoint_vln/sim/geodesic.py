@@ -2,7 +2,9 @@
 
 A distance field holds, per walkable cell centre, the length in metres of the shortest path
 inside the walkable area to the nearest goal (goals are rounded to their cell centres); inf
-where no goal is reachable. Method and accuracy: docs/navigation.md.
+where no goal is reachable. On a grid of several levels it has the grid's stacked shape, the
+length is measured along the floor surface (3-D, the stairs' slope included) and paths change
+level at twin cells (the stairs). Method and accuracy: docs/navigation.md.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from collections import OrderedDict
 
 import numpy as np
 import skfmm
+from scipy import ndimage
 
 from waypoint_vln.sim.navmesh import SnapError, WalkableGrid
 
@@ -20,6 +23,9 @@ _GOAL_RADIUS_CELLS = 1.5
 #: Goals and queries off the walkable area are snapped when a walkable cell is this close (m).
 MAX_SNAP_DISTANCE = 0.5
 _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+#: Floor heights are smoothed over a Gaussian of this standard deviation (m) before their slope
+#: sets the surface length on several levels, so stairs count along their pitch line.
+SLOPE_SMOOTHING_M = 0.15
 
 
 class GeodesicOracle:
@@ -33,6 +39,7 @@ class GeodesicOracle:
         self._fields: OrderedDict[tuple[int, ...], np.ndarray] = OrderedDict()
         self._goal_keys: dict[bytes, tuple[int, ...]] = {}   # exact goal coordinates -> cells
         self._descents: dict[tuple[int, ...], np.ndarray] = {}
+        self._speed: np.ndarray | None = None
 
     # ------------------------------------------------------------------ fields
     def distance_field(self, goals) -> np.ndarray:
@@ -90,7 +97,10 @@ class GeodesicOracle:
         computed on first use and kept as long as the field is cached."""
         steps = self._descents.get(key)
         if steps is None:
-            steps = self._descents[key] = _descent_steps(self._field(key))
+            steps = _descent_steps(self._field(key))
+            if len(self.grid.twins):
+                steps = _with_level_changes(steps, self._field(key).ravel(), self.grid.twins)
+            self._descents[key] = steps
         return steps
 
     def _compute_field(self, key: tuple[int, ...]) -> np.ndarray:
@@ -98,27 +108,73 @@ class GeodesicOracle:
         field = np.full(grid.shape, np.inf, dtype=np.float32)
         if not key:
             return field
+        if grid.levels > 1:
+            return self._levels_field(key)
         goal_rows, goal_cols = np.unravel_index(np.array(key), grid.shape)
         domain = np.isin(grid.islands, np.unique(grid.islands[goal_rows, goal_cols]))
-        rows_any, cols_any = np.flatnonzero(domain.any(1)), np.flatnonzero(domain.any(0))
-        r0, r1 = max(rows_any[0] - 1, 0), min(rows_any[-1] + 2, grid.shape[0])
-        c0, c1 = max(cols_any[0] - 1, 0), min(cols_any[-1] + 2, grid.shape[1])
-        inside = domain[r0:r1, c0:c1]
-        radius = _GOAL_RADIUS_CELLS
-        # phi = (distance to the nearest goal centre) - radius near the goals, +1 elsewhere.
-        phi = np.ones(inside.shape)
-        reach = int(math.ceil(radius)) + 2
-        for gr, gc in zip(goal_rows - r0, goal_cols - c0, strict=True):
-            wr0, wr1 = max(gr - reach, 0), min(gr + reach + 1, phi.shape[0])
-            wc0, wc1 = max(gc - reach, 0), min(gc + reach + 1, phi.shape[1])
-            yy, xx = np.mgrid[wr0 - gr:wr1 - gr, wc0 - gc:wc1 - gc]
-            local = np.hypot(yy, xx) - radius
-            phi[wr0:wr1, wc0:wc1] = np.minimum(phi[wr0:wr1, wc0:wc1], local)
-        distance = skfmm.distance(np.ma.MaskedArray(phi, ~inside), dx=grid.cell)
-        values = np.ma.filled(distance.astype(np.float64), np.inf) + radius * grid.cell
-        values[~inside] = np.inf
-        field[r0:r1, c0:c1] = np.maximum(values, 0.0)
+        field[:] = _march_from_goals(domain, goal_rows, goal_cols, grid.cell)
         return field
+
+    def _levels_field(self, key: tuple[int, ...]) -> np.ndarray:
+        """The field of goal cells `key` on a grid of several levels: fast marching on each
+        level with the surface speed, from the goals on their levels (and their twins), then
+        from the stairs: a level is marched again from the twin cells whose values another
+        level lowered, until no twin improves by half a cell (docs/navigation.md)."""
+        grid = self.grid
+        levels, rows = grid.levels, grid.level_rows
+        goals = np.array(key)
+        twins = grid.twins
+        goals = np.union1d(goals, np.concatenate([twins[np.isin(twins[:, 0], goals), 1],
+                                                  twins[np.isin(twins[:, 1], goals), 0]]))
+        goal_rows, goal_cols = np.unravel_index(goals, grid.shape)
+        domain = np.isin(grid.islands, np.unique(grid.islands[goal_rows, goal_cols]))
+        speed = self.surface_speed()
+        field = np.full(grid.shape, np.inf)
+        for level in range(levels):
+            on_level = grid.level_of(goal_rows) == level
+            block = slice(level * rows, (level + 1) * rows)
+            if on_level.any():
+                field[block] = _march_from_goals(domain[block], goal_rows[on_level] - level * rows,
+                                                 goal_cols[on_level], grid.cell, speed[block])
+        flat = field.reshape(-1)
+        tolerance = 0.5 * grid.cell
+        for _ in range(2 * levels):
+            improved = False
+            for a, b in ((twins[:, 0], twins[:, 1]), (twins[:, 1], twins[:, 0])):
+                better = flat[a] < flat[b] - tolerance
+                if not better.any():
+                    continue
+                improved = True
+                for level in np.unique(grid.level_of(np.unravel_index(b[better], grid.shape)[0])):
+                    into = grid.level_of(np.unravel_index(b, grid.shape)[0]) == level
+                    block = slice(level * rows, (level + 1) * rows)
+                    seeds = np.full(grid.shape, np.inf)
+                    seeds.reshape(-1)[b[into]] = np.minimum(flat[a[into]], flat[b[into]])
+                    marched = _march_from_values(domain[block], seeds[block], grid.cell, speed[block])
+                    field[block] = np.minimum(field[block], marched)
+            if not improved:
+                break
+        both = np.minimum(flat[twins[:, 0]], flat[twins[:, 1]])
+        flat[twins[:, 0]] = flat[twins[:, 1]] = both
+        return field.astype(np.float32)
+
+    def surface_speed(self) -> np.ndarray:
+        """float64[rows, cols] fast-marching speed on a grid of several levels: 1 / sqrt(1 + g^2)
+        with g the slope of the walkable floor smoothed over SLOPE_SMOOTHING_M, so marching time
+        is length along the floor surface (m); computed once per grid."""
+        if self._speed is None:
+            grid = self.grid
+            sigma = SLOPE_SMOOTHING_M / grid.cell
+            blocks = []
+            for walkable, floor in zip(grid.walkable.reshape(grid.levels, grid.level_rows, -1),
+                                       grid.floor_y.reshape(grid.levels, grid.level_rows, -1), strict=True):
+                weight = ndimage.gaussian_filter(walkable.astype(np.float64), sigma)
+                height = ndimage.gaussian_filter(np.where(walkable, floor, 0.0).astype(np.float64), sigma)
+                smooth = np.divide(height, weight, out=np.zeros_like(height), where=weight > 1e-6)
+                d_row, d_col = np.gradient(smooth, grid.cell)
+                blocks.append(1.0 / np.sqrt(1.0 + d_row ** 2 + d_col ** 2))
+            self._speed = np.concatenate(blocks)
+        return self._speed
 
     # ------------------------------------------------------------------ queries
     def geodesic_distance(self, a, b) -> float:
@@ -166,14 +222,98 @@ def _as_points(value, name: str) -> np.ndarray:
     return points
 
 
+def _march_from_goals(domain: np.ndarray, goal_rows, goal_cols, cell: float,
+                      speed: np.ndarray | None = None) -> np.ndarray:
+    """float64[rows, cols] metres from the goal cells over `domain` (inf elsewhere), marched in the
+    bounding box of the domain: `skfmm.distance` (speed None) or `skfmm.travel_time` with `speed`."""
+    field = np.full(domain.shape, np.inf)
+    rows_any, cols_any = np.flatnonzero(domain.any(1)), np.flatnonzero(domain.any(0))
+    if not len(rows_any):
+        return field
+    r0, r1 = max(rows_any[0] - 1, 0), min(rows_any[-1] + 2, domain.shape[0])
+    c0, c1 = max(cols_any[0] - 1, 0), min(cols_any[-1] + 2, domain.shape[1])
+    inside = domain[r0:r1, c0:c1]
+    radius = _GOAL_RADIUS_CELLS
+    # phi = (distance to the nearest goal centre) - radius near the goals, +1 elsewhere.
+    phi = np.ones(inside.shape)
+    reach = int(math.ceil(radius)) + 2
+    for gr, gc in zip(np.asarray(goal_rows) - r0, np.asarray(goal_cols) - c0, strict=True):
+        wr0, wr1 = max(gr - reach, 0), min(gr + reach + 1, phi.shape[0])
+        wc0, wc1 = max(gc - reach, 0), min(gc + reach + 1, phi.shape[1])
+        yy, xx = np.mgrid[wr0 - gr:wr1 - gr, wc0 - gc:wc1 - gc]
+        local = np.hypot(yy, xx) - radius
+        phi[wr0:wr1, wc0:wc1] = np.minimum(phi[wr0:wr1, wc0:wc1], local)
+    masked = np.ma.MaskedArray(phi, ~inside)
+    if speed is None:
+        distance = skfmm.distance(masked, dx=cell)
+    else:
+        distance = skfmm.travel_time(masked, np.ascontiguousarray(speed[r0:r1, c0:c1]), dx=cell)
+        distance = np.ma.where(phi < 0, -distance, distance)
+    values = np.ma.filled(distance.astype(np.float64), np.inf) + radius * cell
+    values[~inside] = np.inf
+    field[r0:r1, c0:c1] = np.maximum(values, 0.0)
+    return field
+
+
+def _march_from_values(domain: np.ndarray, seeds: np.ndarray, cell: float, speed: np.ndarray) -> np.ndarray:
+    """float64[rows, cols] metres over `domain` from the cells with finite `seeds` (their known
+    metres to the goal; twins of another level), inf elsewhere.
+
+    The seeds' values are a distance field of the whole surface, so the field beyond them is
+    D + (surface length to the level set {distance = D}) for any D no larger than the seeds'
+    value where they border the rest of the domain (every other cell of the level is reached
+    through that border). D is that least border value; the level set is marched from with
+    phi = seed - D - cell / 2 (the least border seed inside it), +cell / 2 off the seeds. The
+    seeds keep their values.
+    """
+    seeded = np.isfinite(seeds) & domain
+    field = np.where(seeded, seeds, np.inf)
+    rest = domain & ~seeded
+    border = seeded & ndimage.binary_dilation(rest)   # 4-neighbours of the rest of the level
+    if not border.any():
+        return field
+    level_value = float(seeds[border].min())
+    phi = np.where(seeded, seeds - level_value - 0.5 * cell, 0.5 * cell)
+    rows_any, cols_any = np.flatnonzero(domain.any(1)), np.flatnonzero(domain.any(0))
+    r0, r1 = max(rows_any[0] - 1, 0), min(rows_any[-1] + 2, domain.shape[0])
+    c0, c1 = max(cols_any[0] - 1, 0), min(cols_any[-1] + 2, domain.shape[1])
+    window = (slice(r0, r1), slice(c0, c1))
+    # scikit-fmm reads its arrays' memory as C-contiguous: never pass it a strided view
+    time = skfmm.travel_time(np.ma.MaskedArray(np.ascontiguousarray(phi[window]), ~domain[window]),
+                             np.ascontiguousarray(speed[window]), dx=cell)
+    values = np.ma.filled(time.astype(np.float64), np.inf) + level_value + 0.5 * cell
+    marched = np.full(domain.shape, np.inf)
+    marched[window] = values
+    return np.where(rest, marched, field)
+
+
+def _with_level_changes(steps: np.ndarray, field: np.ndarray, twins: np.ndarray) -> np.ndarray:
+    """Descent successors with level changes: a cell steps to its twin (the same place on
+    another level) when the twin's field is lower than the cell's own successor, or when the
+    cell is a minimum of its level and the twin has a successor and is not higher. Field values
+    fall strictly along every chain except such one zero-length step, so there are no cycles."""
+    a = np.concatenate([twins[:, 0], twins[:, 1]])
+    b = np.concatenate([twins[:, 1], twins[:, 0]])
+    successor = steps[a]
+    successor_value = np.where(successor >= 0, field[np.maximum(successor, 0)], np.inf)
+    jump = np.isfinite(field[b]) & ((field[b] < successor_value) & (successor >= 0)
+                                    | (successor < 0) & (steps[b] >= 0) & (field[b] <= field[a]))
+    patched = steps.copy()
+    patched[a[jump]] = b[jump]
+    return patched
+
+
 def _lookup(grid: WalkableGrid, field: np.ndarray, point: np.ndarray) -> float:
-    """Bilinear interpolation of `field` at `point` (nearest cell when a corner is not finite)."""
+    """Bilinear interpolation of `field` at `point` on its level (nearest cell when a corner
+    is not finite or lies off the level)."""
     fx = (point[0] - grid.origin[0]) / grid.cell
     fz = (point[2] - grid.origin[1]) / grid.cell
     c0, r0 = int(math.floor(fx)), int(math.floor(fz))
     tx, tz = fx - c0, fz - r0
-    rows, cols = field.shape
+    rows, cols = grid.level_rows, field.shape[1]
     if 0 <= r0 and r0 + 1 < rows and 0 <= c0 and c0 + 1 < cols:
+        if grid.levels > 1:
+            r0 += int(grid.level_of(grid.world_to_cell(point)[0])) * rows
         corners = field[r0:r0 + 2, c0:c0 + 2].astype(np.float64)
         if np.all(np.isfinite(corners)):
             top = corners[0, 0] * (1 - tx) + corners[0, 1] * tx

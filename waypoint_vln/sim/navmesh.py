@@ -1,9 +1,12 @@
-"""Walkable grid from a triangle mesh: floor heights, clearance, islands, snapping, sampling.
+"""Walkable grid from a triangle mesh: floor levels, clearance, stairs, islands, snapping, sampling.
 
-World frame (docs/contracts.md): y up, metres. The grid is a regular raster over the (x, z)
-plane: cell [row, col] has its centre at x = origin[0] + col * cell, z = origin[1] + row * cell
-(rows along +z, cols along +x). A cell is walkable when an agent cylinder of `agent_radius` and
-`agent_height` can stand on its floor (construction: docs/navigation.md).
+World frame (docs/contracts.md): y up, metres. The grid is one regular raster over the (x, z)
+plane per level (storey), the levels stacked along the rows: cell [row, col] lies on level
+`row // level_rows` and has its centre at x = origin[0] + col * cell,
+z = origin[1] + (row % level_rows) * cell (rows along +z, cols along +x). A one-storey scene has
+one level, so row = the raster row. A cell is walkable when an agent cylinder of `agent_radius`
+and `agent_height` can stand on its floor; cells of two levels that are the same place (the
+stairs between storeys) are "twins" and join the levels (construction: docs/navigation.md).
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from pathlib import Path
 import numpy as np
 from embreex import mesh_construction, rtcore_scene
 from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from waypoint_vln.fileio import DataFileError, atomic_write_bytes
 
@@ -30,6 +35,14 @@ MAX_RAY_LAYERS = 24
 MAX_GRID_CELLS = 16_000_000
 #: Version of the `.npz` layout and of the construction; bump when either changes.
 GRID_FORMAT_VERSION = 1
+#: Least floor area (m^2) at one height, at least `agent_height` above the ground floor, that
+#: makes a candidate upper storey (kept only when stairs join it to the ground floor).
+MIN_LEVEL_AREA_M2 = 2.0
+#: Most levels (storeys) one grid holds.
+MAX_LEVELS = 6
+#: Added to a blocked cell's height difference when choosing the level of a point, so that of
+#: two levels sharing a surface (stairs) the walkable one is chosen (m).
+_BLOCKED_LEVEL_PENALTY_M = 1e-3
 
 
 class SnapError(ValueError):
@@ -37,24 +50,30 @@ class SnapError(ValueError):
 
 
 class WalkableGrid:
-    """Where an agent can stand, on a (x, z) raster with one floor height per cell.
+    """Where an agent can stand: one (x, z) raster per level (storey), one floor height per cell.
 
-    Attributes: `cell` (m), `origin` (world x, z of the centre of cell [0, 0]), `walkable`
-    bool[rows, cols], `floor_y` float32[rows, cols] (m, nan where no floor), `islands`
-    int32[rows, cols] (4-connected components of `walkable`, -1 elsewhere: cells touching only
-    at a corner are not connected, as in fast marching and motion), `island_sizes` (cells per
-    island), `largest_island` (id of the island with most cells, -1 when nothing is walkable),
-    `params` (construction parameters, used as the cache key).
+    Attributes: `cell` (m), `origin` (world x, z of the centre of cell [0, 0] of every level),
+    `levels` (number of storeys, 1 for a one-storey scene), `level_rows` (raster rows per level),
+    `walkable` bool[levels * level_rows, cols] (the levels' rasters stacked along the rows),
+    `floor_y` float32[same] (m, nan where no floor), `twins` int64[M, 2] (flat index pairs of
+    cells that are the same place on two levels: the stairs between storeys; empty for one
+    level), `islands` int32[same] (components of `walkable` joined by 4-neighbours on a level
+    and by twins across levels, -1 elsewhere: cells touching only at a corner are not
+    connected, as in fast marching and motion), `island_sizes` (cells per island; a twin pair
+    counts twice), `largest_island` (id of the island with most cells, -1 when nothing is
+    walkable), `params` (construction parameters, used as the cache key).
     """
 
     def __init__(self, cell: float, origin, walkable: np.ndarray, floor_y: np.ndarray,
-                 params: dict | None = None):
+                 params: dict | None = None, levels: int = 1):
         walkable = np.asarray(walkable, dtype=bool)
         floor_y = np.asarray(floor_y, dtype=np.float32)
         if walkable.ndim != 2 or walkable.shape != floor_y.shape:
             raise ValueError(f"walkable {walkable.shape} and floor_y {floor_y.shape} must be equal 2-D shapes")
         if not cell > 0:
             raise ValueError(f"cell must be > 0 metres, got {cell}")
+        if not (isinstance(levels, int | np.integer) and levels >= 1 and walkable.shape[0] % levels == 0):
+            raise ValueError(f"levels must be an integer >= 1 dividing the {walkable.shape[0]} rows, got {levels!r}")
         if np.any(walkable & ~np.isfinite(floor_y)):
             raise ValueError("every walkable cell needs a finite floor_y")
         self.cell = float(cell)
@@ -62,7 +81,17 @@ class WalkableGrid:
         self.walkable = walkable
         self.floor_y = floor_y
         self.params = dict(params or {})
+        self.levels = int(levels)
+        self.level_rows = walkable.shape[0] // self.levels
+        if self.levels > 1 and "max_climb" not in self.params:
+            raise ValueError("a grid of several levels needs params['max_climb'] (the step joining cells)")
+        self.max_climb = float(self.params.get("max_climb", 0.0))
+        self._level_floor = floor_y.reshape(self.levels, self.level_rows, -1)
+        self._level_walkable = walkable.reshape(self.levels, self.level_rows, -1)
+        self.twins = _twin_cells(walkable, floor_y, self.levels)
         labels, count = ndimage.label(walkable)   # 4-connected, as fast marching propagates
+        if len(self.twins):
+            labels, count = _join_twins(labels, count, self.twins)
         self.islands = (labels - 1).astype(np.int32)
         sizes = np.bincount(labels.ravel(), minlength=count + 1)[1:]
         self.island_sizes = sizes
@@ -78,11 +107,14 @@ class WalkableGrid:
                   agent_height: float = 1.5, max_climb: float = 0.2) -> WalkableGrid:
         """Build the grid of a `trimesh.Trimesh` in world metres (y up).
 
-        Floor per cell: the lowest upward-facing near-horizontal surface under the cell centre
-        with more than `max_climb` free above it, i.e. not buried inside a solid (downward Embree
-        rays through all layers; one storey: the lowest wins). Blocked: any geometry
-        between floor + `max_climb` and floor + `agent_height` within `agent_radius`, cells
-        without floor and both sides of steps higher than `max_climb` (then dilated by the radius).
+        Ground level per cell: the lowest upward-facing near-horizontal surface under the cell
+        centre with more than `max_climb` free above it, i.e. not buried inside a solid
+        (downward Embree rays through all layers). Blocked: any geometry between floor +
+        `max_climb` and floor + `agent_height` within `agent_radius`, cells without floor and
+        both sides of steps higher than `max_climb` (then dilated by the radius). Upper levels:
+        floor heights with enough area at least `agent_height` above the ground floor, each a
+        raster built the same way, kept where stairs (twin cells) join them to the ground
+        level (`_upper_level_floors`, `_joined_levels`; docs/navigation.md).
         """
         for name, value in (("cell", cell), ("agent_radius", agent_radius),
                             ("agent_height", agent_height), ("max_climb", max_climb)):
@@ -106,26 +138,60 @@ class WalkableGrid:
             raise ValueError(f"mesh spans {hi[0] - lo[0]:.1f} x {hi[2] - lo[2]:.1f} m: a {cell} m grid "
                              f"would have {rows * cols:,} cells (limit {MAX_GRID_CELLS:,}); use a larger "
                              "cell or remove stray far-away geometry")
-        floor_y = _floor_heights(triangles, origin, rows, cols, cell, hi[1] + 1.0, max_climb)
-        has_floor = np.isfinite(floor_y)
-        obstacle = ~has_floor | _step_edges(floor_y, max_climb)
-        if has_floor.any():
-            obstacle |= _occupied_in_band(triangles, floor_y, origin, cell, max_climb, agent_height)
-        disk = _disk(agent_radius / cell + 0.5)
-        walkable = has_floor & ~ndimage.binary_dilation(obstacle, structure=disk)
-        return cls(cell, origin, walkable, np.where(has_floor, floor_y, np.nan), params)
+        floor_y, candidates = _floor_heights(triangles, origin, rows, cols, cell, hi[1] + 1.0, max_climb)
+
+        def walkable_of(floor: np.ndarray) -> np.ndarray:
+            has_floor = np.isfinite(floor)
+            obstacle = ~has_floor | _step_edges(floor, max_climb)
+            if has_floor.any():
+                obstacle |= _occupied_in_band(triangles, floor, origin, cell, max_climb, agent_height)
+            disk = _disk(agent_radius / cell + 0.5)
+            return has_floor & ~ndimage.binary_dilation(obstacle, structure=disk)
+
+        floors, walkables = [floor_y.astype(np.float32)], [walkable_of(floor_y)]
+        storey_y = _ground_height(floors[0], walkables[0]) + agent_height   # upper floors lie higher
+        for floor in _upper_level_floors(candidates, floors[0], storey_y, cell, max_climb, agent_height):
+            shared = np.zeros(floor.shape, dtype=bool)   # the same surface as walkable cells below
+            for lower, walkable in zip(floors, walkables, strict=True):
+                shared |= (floor == lower) & walkable
+            if _climbs_to_storey(floor, shared, storey_y, cell, max_climb):
+                floors.append(floor)
+                walkables.append(walkable_of(floor))
+        floors, walkables = _joined_levels(floors, walkables, storey_y, cell)
+        return cls(cell, origin, np.concatenate(walkables), np.concatenate(floors), params, levels=len(floors))
 
     # ------------------------------------------------------------------ coordinates
     @property
     def shape(self) -> tuple[int, int]:
+        """(levels * level_rows, cols): the shape of `walkable`, `floor_y` and distance fields."""
         return self.walkable.shape
 
+    def level_of(self, rows) -> np.ndarray:
+        """Level (storey index, 0 = ground) of stacked grid rows."""
+        return np.asarray(rows) // self.level_rows
+
     def world_to_cell(self, points) -> tuple[np.ndarray, np.ndarray]:
-        """(rows, cols) int64 of the cells containing `points[..., 3]` (may lie outside the grid)."""
+        """(rows, cols) int64 of the cells containing `points[..., 3]` (may lie outside the grid).
+
+        One level: y is ignored. Several: the row is on the level whose floor in that column is
+        nearest to the point's y (a walkable one first where two levels share the surface)."""
         p = np.asarray(points, dtype=np.float64)
         cols = np.floor((p[..., 0] - self.origin[0]) / self.cell + 0.5).astype(np.int64)
         rows = np.floor((p[..., 2] - self.origin[1]) / self.cell + 0.5).astype(np.int64)
-        return rows, cols
+        if self.levels == 1:
+            return rows, cols
+        return self.rows_near_height(rows, cols, p[..., 1]), cols
+
+    def rows_near_height(self, rows: np.ndarray, cols: np.ndarray, y) -> np.ndarray:
+        """Stacked rows of raster cells (rows, cols) on the level nearest to heights `y`."""
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        inside = (rows >= 0) & (rows < self.level_rows) & (cols >= 0) & (cols < self.shape[1])
+        r = np.clip(rows, 0, self.level_rows - 1)
+        c = np.clip(cols, 0, self.shape[1] - 1)
+        floors = self._level_floor[:, r, c]
+        reference = np.where(np.isfinite(y), y, floors[0])
+        level = np.argmin(_level_scores(floors, self._level_walkable[:, r, c], reference), axis=0)
+        return np.where(inside, rows + level * self.level_rows, rows)
 
     def cell_to_world(self, rows, cols) -> np.ndarray:
         """World points [..., 3] of cell centres, y = floor height (nan where no floor)."""
@@ -133,14 +199,16 @@ class WalkableGrid:
         inside = self._inside(rows, cols)
         y = np.full(rows.shape, np.nan)
         y[inside] = self.floor_y[rows[inside], cols[inside]]
-        return np.stack([self.origin[0] + cols * self.cell, y, self.origin[1] + rows * self.cell], -1)
+        local = rows if self.levels == 1 else np.where(inside, rows % self.level_rows, rows)
+        return np.stack([self.origin[0] + cols * self.cell, y, self.origin[1] + local * self.cell], -1)
 
     def _inside(self, rows, cols) -> np.ndarray:
         return (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
 
     # ------------------------------------------------------------------ queries
     def is_navigable(self, points):
-        """Whether the cell under each point is walkable (the point's y is ignored).
+        """Whether the cell under each point is walkable (one level: the point's y is ignored;
+        several: the cell of `world_to_cell`).
 
         A single point [3] gives a bool; points [..., 3] give a bool array [...].
         """
@@ -155,7 +223,8 @@ class WalkableGrid:
         return int(self.islands[rows, cols])
 
     def snap_point(self, point, max_distance: float = 1.0) -> np.ndarray:
-        """The point itself (y = floor) if navigable, else the nearest walkable cell centre.
+        """The point itself (y = floor) if navigable, else the nearest walkable cell centre (on
+        the point's level, `world_to_cell`).
 
         Raises `SnapError` naming the point when no walkable cell lies within `max_distance` m.
         """
@@ -166,13 +235,16 @@ class WalkableGrid:
         # Scalar arithmetic: this is on the hot path of every geodesic query.
         rows = math.floor((z - self.origin[1]) / self.cell + 0.5)
         cols = math.floor((x - self.origin[0]) / self.cell + 0.5)
-        inside = 0 <= rows < self.shape[0] and 0 <= cols < self.shape[1]
+        inside = 0 <= rows < self.level_rows and 0 <= cols < self.shape[1]
+        r = min(max(rows, 0), self.level_rows - 1)
+        c = min(max(cols, 0), self.shape[1] - 1)
+        if self.levels > 1:   # the level nearest to the point's height
+            offset = int(self.rows_near_height(r, c, p[1])) - r
+            rows, r = rows + offset, r + offset
         if inside and self.walkable[rows, cols]:
             return np.array([x, float(self.floor_y[rows, cols]), z])
         if self.largest_island < 0:
             raise SnapError(f"cannot snap {p.tolist()}: the grid has no walkable cell")
-        r = min(max(rows, 0), self.shape[0] - 1)
-        c = min(max(cols, 0), self.shape[1] - 1)
         nr, nc = self._nearest_walkable_index()[:, r, c]
         snapped = self.cell_to_world(nr, nc)
         gap = math.hypot(snapped[0] - p[0], snapped[2] - p[2])
@@ -182,19 +254,28 @@ class WalkableGrid:
         return snapped
 
     def _nearest_walkable_index(self) -> np.ndarray:
+        """int[2, rows, cols]: (row, col) of the nearest walkable cell on the same level."""
         if self._nearest_walkable is None:
-            _, index = ndimage.distance_transform_edt(~self.walkable, return_indices=True)
-            self._nearest_walkable = index
+            blocks = []
+            for level, walkable in enumerate(self._level_walkable):
+                _, index = ndimage.distance_transform_edt(~walkable, return_indices=True)
+                index[0] += level * self.level_rows
+                blocks.append(index)
+            self._nearest_walkable = np.concatenate(blocks, axis=1)
         return self._nearest_walkable
 
     @property
     def boundary_normals(self) -> np.ndarray:
         """float64[rows, cols, 2] unit (x, z) normals of the walkable boundary, pointing into the
-        walkable area (gradient of the walkable mask smoothed over 5 x 5 cells; 0 where flat)."""
+        walkable area (gradient of the walkable mask smoothed over 5 x 5 cells on each level;
+        0 where flat)."""
         if self._boundary_normals is None:
-            smooth = ndimage.uniform_filter(self.walkable.astype(np.float64), size=5, mode="constant")
-            d_row, d_col = np.gradient(smooth)
-            normals = np.stack([d_col, d_row], -1)
+            blocks = []
+            for walkable in self._level_walkable:
+                smooth = ndimage.uniform_filter(walkable.astype(np.float64), size=5, mode="constant")
+                d_row, d_col = np.gradient(smooth)
+                blocks.append(np.stack([d_col, d_row], -1))
+            normals = np.concatenate(blocks)
             norm = np.linalg.norm(normals, axis=-1, keepdims=True)
             self._boundary_normals = np.divide(normals, norm, out=np.zeros_like(normals), where=norm > 1e-9)
         return self._boundary_normals
@@ -215,21 +296,62 @@ class WalkableGrid:
         point[2] += jitter[1]
         return point
 
+    def surface_cells(self, points) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, cols) of a chain of points [N, 3] at most one cell apart walked from the first
+        one: one level, `world_to_cell`; several, each point's level is the one whose floor
+        is nearest to the height reached so far (the first point's y, then the floor of the
+        last point whose column holds one surface only), so a walk up the stairs continues on
+        the upper floor. Off-grid points give (-1, -1)."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if self.levels == 1:
+            return self.world_to_cell(points)
+        rows, cols, _ = self._follow_surface(points[None])
+        return rows[0], cols[0]
+
+    def _follow_surface(self, chains: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(rows, cols, floor) [K, n] of `surface_cells` for chains [K, n, 3] (several levels)."""
+        cols = np.floor((chains[..., 0] - self.origin[0]) / self.cell + 0.5).astype(np.int64)
+        local = np.floor((chains[..., 2] - self.origin[1]) / self.cell + 0.5).astype(np.int64)
+        inside = (local >= 0) & (local < self.level_rows) & (cols >= 0) & (cols < self.shape[1])
+        r, c = np.clip(local, 0, self.level_rows - 1), np.clip(cols, 0, self.shape[1] - 1)
+        floors = self._level_floor[:, r, c].astype(np.float64)     # [levels, K, n]
+        finite = np.isfinite(floors)
+        with np.errstate(invalid="ignore"):
+            low = np.where(finite, floors, np.inf).min(0)
+            high = np.where(finite, floors, -np.inf).max(0)
+        single = inside & np.isfinite(low) & (high - low <= 1e-6)   # one surface in this column
+        n = chains.shape[1]
+        last_single = np.maximum.accumulate(np.where(single, np.arange(n), -1), axis=1)
+        reference = np.where(last_single >= 0, np.take_along_axis(low, np.maximum(last_single, 0), 1),
+                             chains[:, :1, 1])
+        level = np.argmin(_level_scores(floors, self._level_walkable[:, r, c], reference), axis=0)
+        floor = np.take_along_axis(floors, level[None], 0)[0]
+        rows = np.where(inside, local + level * self.level_rows, -1)
+        return rows, np.where(inside, cols, -1), floor
+
     def steps_are_walkable(self, points) -> np.ndarray:
         """bool[N] for consecutive points [N, 3] at most one cell apart: point i is walkable and
         (for i > 0) reachable from point i - 1 without passing between two blocked cells that
-        touch only at a corner (a diagonal move needs one of the two side cells walkable).
+        touch only at a corner (a diagonal move needs one of the two side cells walkable) and,
+        with several levels, without a change of floor height above `max_climb` (cells of
+        `surface_cells`).
 
         This is the one walkability predicate of the project: `move_forward` applies it to its
         sub-steps, `segments_are_walkable` to points sampled along straight segments."""
+        if self.levels > 1:
+            points = np.asarray(points, dtype=np.float64)
+            rows, cols, floor = self._follow_surface(points.reshape(1, -1, 3))
+            return self._chains_free(rows + 1, cols + 1, floor).reshape(points.shape[:-1])
         rows, cols = self.world_to_cell(points)
         if rows.ndim == 0:
             return self._chains_free(rows.reshape(1, 1) + 1, cols.reshape(1, 1) + 1).reshape(())
         return self._chains_free((rows + 1).reshape(1, -1), (cols + 1).reshape(1, -1)).reshape(rows.shape)
 
-    def _chains_free(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    def _chains_free(self, rows: np.ndarray, cols: np.ndarray, floor: np.ndarray | None = None) -> np.ndarray:
         """`steps_are_walkable` of chains of **padded** cell indices [K, n] (cell [r, c] is
-        [r + 1, c + 1]; chains run along axis 1); indices off the padded grid count as blocked."""
+        [r + 1, c + 1]; chains run along axis 1); indices off the padded grid count as blocked.
+        `floor` [K, n] (several levels): the floor heights passed, no step may climb more than
+        `max_climb`."""
         padded = self._padded_walkable()
         height, width = padded.shape
         if rows.size and (rows.min() < 0 or rows.max() >= height or cols.min() < 0 or cols.max() >= width):
@@ -245,6 +367,9 @@ class WalkableGrid:
                 col_before, col_after = cols[k, i], cols[k, i + 1]
                 sides = flat[before - col_before + col_after] | flat[after - col_after + col_before]
                 free[k, i + 1] &= sides
+            if floor is not None:
+                with np.errstate(invalid="ignore"):
+                    free[:, 1:] &= np.abs(np.diff(floor, axis=1)) <= self.max_climb + 1e-6
         return free
 
     def _padded_walkable(self) -> np.ndarray:
@@ -273,7 +398,10 @@ class WalkableGrid:
         `starts` [K, 3]; `ends` [K, 3] or one point [3] shared by all. Each segment is checked at
         points every cell / 4 along it (both ends included) with `steps_are_walkable`, so it is
         free when every point is walkable and no step squeezes between corner-touching blocked
-        cells. y is ignored. Vectorised over segments (shorter ones repeat their end point).
+        cells. One level: y is ignored. Several: the walk follows the surface from the start's
+        height (`surface_cells`) and must end within `max_climb` of the end's height (so a
+        segment never joins two storeys through a ceiling). Vectorised over segments (shorter
+        ones repeat their end point).
         """
         starts = np.asarray(starts, dtype=np.float64).reshape(-1, 3)
         ends = np.asarray(ends, dtype=np.float64)
@@ -282,6 +410,17 @@ class WalkableGrid:
         counts = np.ceil(np.hypot(dx, dz) * (4.0 * inv)).astype(np.int64) + 1
         last = np.maximum(counts - 1, 1)[:, None]
         t = np.minimum(np.arange(int(counts.max(initial=1)), dtype=np.float64)[None, :] / last, 1.0)
+        if self.levels > 1:
+            chains = np.empty((len(starts), t.shape[1], 3))
+            chains[..., 0] = starts[:, :1] + t * dx[:, None]
+            chains[..., 1] = starts[:, 1:2]
+            chains[..., 2] = starts[:, 2:3] + t * dz[:, None]
+            rows, cols, floor = self._follow_surface(chains)
+            free = self._chains_free(rows + 1, cols + 1, floor).all(axis=1)
+            end_y = np.broadcast_to(ends[..., 1], (len(starts),))
+            with np.errstate(invalid="ignore"):
+                reached = ~np.isfinite(end_y) | (np.abs(floor[:, -1] - end_y) <= self.max_climb + 1e-6)
+            return free & reached
         # padded cell indices (world_to_cell + 1) of the sample points, in fractional cells
         cols = np.floor(((starts[:, 0] - self.origin[0]) * inv + 1.5)[:, None] + t * (dx * inv)[:, None])
         rows = np.floor(((starts[:, 2] - self.origin[1]) * inv + 1.5)[:, None] + t * (dz * inv)[:, None])
@@ -289,10 +428,12 @@ class WalkableGrid:
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the grid as a compressed `.npz` (atomically)."""
+        """Write the grid as a compressed `.npz` (atomically; `levels` stored when > 1)."""
         buffer = io.BytesIO()
+        extra = {"levels": self.levels} if self.levels > 1 else {}
         np.savez_compressed(buffer, cell=self.cell, origin=self.origin, walkable=self.walkable,
-                            floor_y=self.floor_y, params=np.array(json.dumps(self.params, sort_keys=True)))
+                            floor_y=self.floor_y, params=np.array(json.dumps(self.params, sort_keys=True)),
+                            **extra)
         return atomic_write_bytes(path, buffer.getvalue())
 
     @classmethod
@@ -304,9 +445,142 @@ class WalkableGrid:
         try:
             with np.load(path, allow_pickle=False) as data:
                 params = json.loads(str(data["params"]))
-                return cls(float(data["cell"]), data["origin"], data["walkable"], data["floor_y"], params)
+                levels = int(data["levels"]) if "levels" in data.files else 1
+                return cls(float(data["cell"]), data["origin"], data["walkable"], data["floor_y"], params, levels)
         except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as e:
             raise DataFileError(f"{path}: not a walkable grid .npz ({e}); delete it to rebuild") from e
+
+
+def _level_scores(floors: np.ndarray, walkable: np.ndarray, reference) -> np.ndarray:
+    """float[levels, ...]: how far each level's floor is from the `reference` height (m; inf
+    without floor), plus `_BLOCKED_LEVEL_PENALTY_M` where the cell is blocked, so a walkable
+    cell wins over its blocked twin on another level."""
+    with np.errstate(invalid="ignore"):
+        distance = np.abs(floors - reference)
+    return np.where(np.isfinite(distance), distance, np.inf) + np.where(walkable, 0.0, _BLOCKED_LEVEL_PENALTY_M)
+
+
+def _twin_cells(walkable: np.ndarray, floor_y: np.ndarray, levels: int) -> np.ndarray:
+    """int64[M, 2] flat index pairs (lower level first) of the same raster cell on two levels,
+    walkable on both, with the same floor height: the same place (stairs shared by storeys)."""
+    if levels == 1:
+        return np.zeros((0, 2), dtype=np.int64)
+    walk = walkable.reshape(levels, -1)
+    floor = floor_y.reshape(levels, -1)
+    pairs = []
+    for a in range(levels):
+        for b in range(a + 1, levels):
+            cells = np.flatnonzero(walk[a] & walk[b] & (floor[a] == floor[b]))
+            pairs.append(np.stack([cells + a * walk.shape[1], cells + b * walk.shape[1]], 1))
+    return np.concatenate(pairs).astype(np.int64)
+
+
+def _join_twins(labels: np.ndarray, count: int, twins: np.ndarray) -> tuple[np.ndarray, int]:
+    """Island labels (1..count, 0 = blocked) merged across twin cells, renumbered 1..n in the
+    order of their lowest original label."""
+    flat = labels.ravel()
+    graph = coo_matrix((np.ones(len(twins)), (flat[twins[:, 0]], flat[twins[:, 1]])), shape=(count + 1, count + 1))
+    _, component = connected_components(graph, directed=False)
+    _, first, merged = np.unique(component[1:], return_index=True, return_inverse=True)
+    rank = np.argsort(np.argsort(first))
+    lookup = np.concatenate([[0], rank[merged] + 1])
+    return lookup[labels], len(first)
+
+
+def _ground_height(ground: np.ndarray, ground_walkable: np.ndarray) -> float:
+    """Median floor height (m) of the ground level's walkable cells (of its floor cells if none)."""
+    return float(np.median(ground[ground_walkable])) if ground_walkable.any() else float(np.nanmedian(ground))
+
+
+def _upper_level_floors(candidates: np.ndarray, ground: np.ndarray, storey_y: float,
+                        cell: float, max_climb: float, agent_height: float) -> list[np.ndarray]:
+    """float32[rows, cols] floor rasters of the candidate upper levels (nan: no floor), lowest first.
+
+    `candidates` [K, rows, cols]: every standable surface per column. Level heights: greedily
+    the most covered `max_climb`-high height band (at least MIN_LEVEL_AREA_M2 of surface above
+    `storey_y`, the ground floor's median + `agent_height`), then the next one at least
+    `agent_height` away, up to MAX_LEVELS - 1. Raster of level h: per column the surface nearest
+    to h strictly between the level below + `max_climb` and the level above - `max_climb`, so the
+    stairs between two storeys lie on both rasters (as twins) while each storey's floor lies on
+    one. A raster with less than MIN_LEVEL_AREA_M2 of its own floor above `storey_y` is left out.
+    """
+    with np.errstate(invalid="ignore"):
+        above = candidates > ground + max_climb
+    if not above.any():
+        return []
+    base = storey_y - agent_height
+    heights = candidates[above & (candidates > storey_y)].astype(np.float64)
+    levels: list[float] = []
+    while heights.size * cell * cell >= MIN_LEVEL_AREA_M2 and len(levels) < MAX_LEVELS - 1:
+        bands = np.floor(heights / max_climb).astype(np.int64)
+        values, counts = np.unique(bands, return_counts=True)
+        best = int(np.argmax(counts))
+        if counts[best] * cell * cell < MIN_LEVEL_AREA_M2:
+            break
+        height = float(np.median(heights[bands == values[best]]))
+        levels.append(height)
+        heights = heights[np.abs(heights - height) >= agent_height]
+    levels.sort()
+    bounds = [base, *levels, math.inf]
+    rasters = []
+    for i, height in enumerate(levels):
+        with np.errstate(invalid="ignore"):
+            band = (candidates > bounds[i] + max_climb) & (candidates < bounds[i + 2] - max_climb)
+            score = np.where(band, np.abs(candidates - height), np.inf)
+        nearest = np.argmin(score, axis=0)
+        chosen = np.take_along_axis(candidates, nearest[None], 0)[0]
+        raster = np.where(np.isfinite(np.min(score, axis=0)), chosen, np.nan).astype(np.float32)
+        with np.errstate(invalid="ignore"):
+            own = (raster > storey_y) & (raster != ground)
+        if own.sum() * cell * cell >= MIN_LEVEL_AREA_M2:
+            rasters.append(raster)
+    return rasters
+
+
+def _climbs_to_storey(floor: np.ndarray, shared: np.ndarray, storey_y: float, cell: float,
+                      max_climb: float) -> bool:
+    """Whether some climbable region of the raster `floor` (4-connected floor cells without a
+    step above `max_climb` between them) holds both `shared` cells and MIN_LEVEL_AREA_M2 of
+    floor above `storey_y`: a quick test, before clearance, that stairs may reach a storey."""
+    if not shared.any():
+        return False
+    regions, _ = ndimage.label(np.isfinite(floor) & ~_step_edges(floor, max_climb))
+    with np.errstate(invalid="ignore"):
+        high = np.bincount(regions[floor > storey_y], minlength=regions.max() + 1) * cell * cell
+    reached = np.unique(regions[shared])
+    return bool(np.any(high[reached[reached > 0]] >= MIN_LEVEL_AREA_M2))
+
+
+def _joined_levels(floors: list[np.ndarray], walkables: list[np.ndarray], storey_y: float,
+                   cell: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """The levels kept and their walkable masks: level 0 as it is; on upper levels only the
+    4-connected components that hold at least MIN_LEVEL_AREA_M2 of walkable floor of their own
+    (not twins of another level) above `storey_y` (a storey, not furniture) and are joined to
+    level 0 through twin cells; levels left without walkable cells are dropped."""
+    if len(floors) == 1:
+        return floors, walkables
+    walkable, floor = np.concatenate(walkables), np.concatenate(floors)
+    levels, size = len(floors), walkables[0].size
+    labels, count = ndimage.label(walkable)
+    twins = _twin_cells(walkable, floor, levels)
+    joined, _ = _join_twins(labels, count, twins)
+    flat, joined_flat = labels.ravel(), joined.ravel()
+    is_twin = np.zeros(walkable.size, dtype=bool)
+    is_twin[twins.ravel()] = True
+    label_level = np.zeros(count + 1, dtype=np.int64)
+    label_level[flat] = np.arange(walkable.size) // size
+    label_joined = np.zeros(count + 1, dtype=np.int64)
+    label_joined[flat] = joined_flat
+    with np.errstate(invalid="ignore"):
+        storey = walkable.ravel() & ~is_twin & (floor.ravel() > storey_y)
+    own_cells = np.bincount(flat[storey], minlength=count + 1) * cell * cell >= MIN_LEVEL_AREA_M2
+    grounded = np.zeros(joined_flat.max() + 1, dtype=bool)
+    grounded[label_joined[label_level == 0]] = True
+    keep = (label_level == 0) | (own_cells & grounded[label_joined])
+    keep[0] = False
+    kept = keep[labels].reshape(levels, *walkables[0].shape)
+    chosen = [k for k in range(levels) if k == 0 or kept[k].any()]
+    return [floors[k] for k in chosen], [kept[k] for k in chosen]
 
 
 def mesh_fingerprint(mesh) -> str:
@@ -324,8 +598,9 @@ def _disk(radius_cells: float) -> np.ndarray:
     return (xx * xx + yy * yy) <= radius_cells * radius_cells
 
 
-def _floor_heights(triangles, origin, rows, cols, cell, top_y, min_headroom) -> np.ndarray:
-    """float64[rows, cols] floor y per cell centre (nan: none), by multi-layer downward rays."""
+def _floor_heights(triangles, origin, rows, cols, cell, top_y, min_headroom) -> tuple[np.ndarray, np.ndarray]:
+    """(float64[rows, cols] lowest floor y per cell centre (nan: none), float32[K, rows, cols]
+    every standable surface per cell, highest first, nan-padded), by multi-layer downward rays."""
     scene = rtcore_scene.EmbreeScene()
     mesh_construction.TriangleMesh(scene=scene, vertices=triangles.astype(np.float32))
     normals = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
@@ -340,6 +615,7 @@ def _floor_heights(triangles, origin, rows, cols, cell, top_y, min_headroom) -> 
     floor = np.full(n, np.nan)
     above = np.full(n, np.inf)          # y of the previous (higher) surface in each column
     active = np.arange(n)
+    surfaces = []
     for _ in range(MAX_RAY_LAYERS):
         hit = scene.run(origins[active], down[active], output=1)
         found = hit["primID"] >= 0
@@ -350,9 +626,14 @@ def _floor_heights(triangles, origin, rows, cols, cell, top_y, min_headroom) -> 
         standable = flat[prim] & (above[active] - y > min_headroom)
         # Rays travel downwards, so a later standable hit is lower: keep overwriting.
         floor[active[standable]] = y[standable]
+        if standable.any():
+            layer = np.full(n, np.nan, dtype=np.float32)
+            layer[active[standable]] = y[standable]
+            surfaces.append(layer)
         above[active] = y
         origins[active, 1] = (y - 1e-3).astype(np.float32)
-    return floor.reshape(rows, cols)
+    candidates = np.stack(surfaces) if surfaces else np.full((1, n), np.nan, dtype=np.float32)
+    return floor.reshape(rows, cols), candidates.reshape(-1, rows, cols)
 
 
 def _step_edges(floor_y, max_climb) -> np.ndarray:
