@@ -23,11 +23,11 @@ UTILITIES = ("config", "fileio", "geometry", "progress", "seeding", "task")
 LAYERS: dict[str, int] = {
     "waypoint_vln": 0, **dict.fromkeys(UTILITIES, 0),
     "models": 1, "sim": 2, "data": 3, "builtin": 4, "env": 5, "agents": 6,
-    "train": 7, "eval": 7,
+    "train": 7, "eval": 7, "pretrain": 7,
     "cli": 8, "bench": 8,
 }
 """Layer of the package itself, each top-level module and each subpackage (higher = above)."""
-SIBLINGS_APART = {("train", "eval"), ("eval", "train")}
+SIBLINGS_APART = {("train", "eval"), ("eval", "train"), ("pretrain", "eval"), ("eval", "pretrain")}
 """Same-layer pairs that must not import each other."""
 
 

@@ -11,9 +11,11 @@ from waypoint_vln.seeding import DataStream, RunStream, TorchStream
 def test_stream_numbers_are_fixed():
     assert {s.name: int(s) for s in DataStream} == {"HOUSE": 3, "SCENE_PATHS": 4}
     assert {s.name: int(s) for s in RunStream} == {
-        "ENV": 1, "TORCH": 2, "RANDOM_AGENT_EPISODE": 3, "DAGGER_COINS": 5, "IL_ROUND_EPISODES": 7}
+        "ENV": 1, "TORCH": 2, "RANDOM_AGENT_EPISODE": 3, "DAGGER_COINS": 5, "IL_ROUND_EPISODES": 7,
+        "PRETRAIN_POSES": 11, "PROBE_POSES": 12}
     assert {s.name: int(s) for s in TorchStream} == {
-        "MODEL_INIT": 0, "PPO_ACTIONS": 1, "PPO_MINIBATCHES": 2, "DAGGER_ACTIONS": 5, "IL_BATCH_ORDER": 6}
+        "MODEL_INIT": 0, "PPO_ACTIONS": 1, "PPO_MINIBATCHES": 2, "DAGGER_ACTIONS": 5, "IL_BATCH_ORDER": 6,
+        "PRETRAIN_INIT": 11, "PRETRAIN_BATCH_ORDER": 12}
 
 
 def test_named_paths_draw_what_the_bare_numbers_drew():

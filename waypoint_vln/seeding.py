@@ -39,6 +39,10 @@ class RunStream(IntEnum):
     """Per DAgger round: the expert-or-policy coin of each step."""
     IL_ROUND_EPISODES = 7
     """Per DAgger round: which episodes are collected (when fewer than the split)."""
+    PRETRAIN_POSES = 11
+    """Per pretraining scene (index in the sorted train scene list): the sampled camera poses."""
+    PROBE_POSES = 12
+    """Per probe scene (`bench pretrain`): the sampled camera poses."""
 
 
 class TorchStream(IntEnum):
@@ -54,6 +58,10 @@ class TorchStream(IntEnum):
     """Per DAgger round: the policy's action sampling during collection."""
     IL_BATCH_ORDER = 6
     """Per DAgger round and epoch: the order of the episode batches."""
+    PRETRAIN_INIT = 11
+    """The initial weights of the pretrained encoders and their heads."""
+    PRETRAIN_BATCH_ORDER = 12
+    """Per pretraining epoch: the order of the frames."""
 
 
 def seed_sequence(seed: int, *path: int) -> np.random.SeedSequence:

@@ -2,16 +2,23 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import torch
 
 from waypoint_vln.models.encoders import (
+    DDPPO_FILE_PREFIX,
+    SHIPPED_WEIGHTS_DIR,
     CompactEncoder,
     DDPPODepthEncoder,
     ResNet18Encoder,
     WeightFileError,
+    encoder_file_state,
     load_ddppo_depth_weights,
+    load_encoder_weights,
     load_resnet18_weights,
+    resolve_weight_path,
 )
 from waypoint_vln.models.variants import paper_variant
 from waypoint_vln.models.wpn import WaypointPolicy
@@ -157,3 +164,36 @@ def test_policy_from_checkpoint_needs_no_weight_files(tmp_path, embeddings):
         WaypointPolicy(config, embeddings)
     policy = WaypointPolicy(config, embeddings, load_pretrained=False)
     assert policy.state_size > 0
+
+
+def test_weight_files_keep_torchvision_and_habitat_names(tmp_path):
+    rgb = ResNet18Encoder()
+    assert set(encoder_file_state(rgb)) == {k for k in torchvision_resnet18_state_dict() if not k.startswith("fc.")}
+    depth = DDPPODepthEncoder(128)
+    state = encoder_file_state(depth)
+    assert all(k.startswith(DDPPO_FILE_PREFIX) for k in state)
+    assert f"{DDPPO_FILE_PREFIX}backbone.layer1.0.convs.0.weight" in state and f"{DDPPO_FILE_PREFIX}compression.0.weight" in state
+    torch.save({k: v + 1 for k, v in state.items()}, tmp_path / "depth.pt")
+    fresh = DDPPODepthEncoder(128)
+    load_encoder_weights(fresh, tmp_path / "depth.pt")
+    assert torch.equal(fresh.compression[0].weight, depth.compression[0].weight + 1)
+
+
+def test_compact_weights_load_and_must_fit(tmp_path):
+    enc = CompactEncoder("depth", [8, 16])
+    torch.save(encoder_file_state(enc), tmp_path / "d.pt")
+    fresh = CompactEncoder("depth", [8, 16])
+    load_encoder_weights(fresh, tmp_path / "d.pt")
+    x = torch.rand(2, 48, 48, 1)
+    assert torch.equal(fresh(x), enc(x))
+    with pytest.raises(WeightFileError, match=r"d.pt: not a compact depth encoder \(channels \[8, 32\]\)"):
+        load_encoder_weights(CompactEncoder("depth", [8, 32]), tmp_path / "d.pt")
+
+
+def test_pkg_weight_names_resolve_inside_the_package():
+    assert resolve_weight_path("pkg:encoders/compact-rgb.pt") == SHIPPED_WEIGHTS_DIR / "encoders" / "compact-rgb.pt"
+    assert resolve_weight_path("runs/x/rgb.pt") == Path("runs/x/rgb.pt")
+    for bad in ("pkg:../../etc/passwd", "pkg:/abs.pt", "pkg:"):
+        with pytest.raises(WeightFileError, match="relative path inside the package"):
+            resolve_weight_path(bad)
+

@@ -199,8 +199,8 @@ def test_invalid_configs_raise():
         variant("wpn-cc", offset="discrete")
     with pytest.raises(ModelConfigError, match="unknown model variant"):
         variant("wpn-xx")
-    with pytest.raises(ModelConfigError, match="encoder: resnet"):
-        variant("wpn-cc", rgb_weights="/tmp/x.pth")
+    # compact encoders take weight files too (`waypoint-vln pretrain` writes them)
+    assert variant("wpn-cc", rgb_weights="/tmp/x.pth").rgb_weights == "/tmp/x.pth"
 
 
 def test_batch_observations_stacks_numpy_env_observations(embeddings, obs_factory):

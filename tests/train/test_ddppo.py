@@ -169,7 +169,8 @@ def test_waypoint_policy_update_pass_reproduces_its_rollout(tiny_data, tmp_path,
     from .conftest import small_config
 
     cfg = small_config(tiny_data, tmp_path, "train.algorithm=ppo", "ppo.rollout_steps=6", "ppo.num_mini_batches=1",
-                       "env.max_waypoint_steps=3", f"model.freeze_encoders={frozen}")
+                       "env.max_waypoint_steps=3", f"model.freeze_encoders={frozen}",
+                       "model.allow_random_frozen_encoders=true")
     torch.manual_seed(0)
     policy = build_policy(cfg.model, load_split(cfg.data_dir, "train", check=False))
     ac = WaypointActorCritic(policy, "cpu", store_features=True, generator=torch.Generator().manual_seed(0))

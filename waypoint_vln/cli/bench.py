@@ -13,7 +13,7 @@ from typing import Annotated
 
 import typer
 
-SUITES = ("sim", "data", "eval", "model", "train")
+SUITES = ("sim", "data", "eval", "model", "train", "pretrain")
 
 
 def _run_suite(name: str, quick: bool) -> dict:
@@ -52,7 +52,27 @@ def register(app: typer.Typer) -> None:
         return command
 
     for suite in SUITES:
-        bench_app.command(suite)(make_command(suite))
+        if suite != "pretrain":
+            bench_app.command(suite)(make_command(suite))
+
+    @bench_app.command("pretrain")
+    def bench_pretrain(
+        json_path: Annotated[Path | None, typer.Option("--json", help="Write the result to this JSON file.")] = None,
+        quick: Annotated[bool, typer.Option(help="Fewer frames (a smoke run, not a measurement).")] = False,
+        data: Annotated[Path | None, typer.Option(help="Benchmark folder (probes fit on its train scenes, score on val_unseen); default: a generated tiny one.")] = None,
+        rgb_weights: Annotated[str | None, typer.Option(help="RGB encoder weight file (path or pkg:NAME); default: the shipped compact one.")] = None,
+        depth_weights: Annotated[str | None, typer.Option(help="Depth encoder weight file (path or pkg:NAME); default: the shipped compact one.")] = None,
+        il_checkpoint: Annotated[Path | None, typer.Option(help="Also probe the encoders of this IL checkpoint (trained end to end).")] = None,
+    ) -> None:
+        """Linear probes (room type, objects, colours, doorways) of pretrained, random and IL encoders."""
+        from waypoint_vln.bench.pretrain import run
+        from waypoint_vln.fileio import write_json
+
+        weights = {k: v for k, v in (("rgb_weights", rgb_weights), ("depth_weights", depth_weights)) if v}
+        result = run(quick=quick, data_dir=data, il_checkpoint=il_checkpoint, **weights)
+        _print("pretrain", result)
+        if json_path is not None:
+            write_json(json_path, result, indent=2)
 
     @bench_app.command("all")
     def bench_all(

@@ -4,9 +4,11 @@
 # rollout 16, sync fraction 0.6, 2 epochs x 4 mini-batches, Adam 2e-4 (eps 1e-5), clip 0.2,
 # GAE 0.99 / 0.95, normalised advantages, c_v 0.5, c_r 0.1146, c_e 0.1 (c_p 1.5, c_o 1.0, c_d 1.0),
 # max grad norm 0.2.
-# Paper scale: ResNet-18 RGB at 224 px and the DD-PPO ResNet-50 depth at 256 px, both frozen; point
-# model.rgb_weights / model.depth_weights at the torchvision / habitat DD-PPO weight files. The frame
-# sizes are declared once, under model (the env and the simulator render at them).
+# Paper scale: ResNet-18 RGB at 224 px and the DD-PPO ResNet-50 depth at 256 px, both frozen. The
+# weight files below are written by `waypoint-vln pretrain --config pretrain-paper` (simulator-
+# pretrained, docs/pretrain.md); point model.rgb_weights / model.depth_weights at torchvision's
+# ImageNet resnet18 / habitat's DD-PPO checkpoint instead where you have them. The frame sizes
+# are declared once, under model (the env and the simulator render at them).
 # The paper ran about 200M steps on 64 GPUs (12,200 updates x 64 ranks x 4 envs x 16 steps).
 # Each variant is an overlay (`base: base-ppo.yaml`) that sets its name, out_dir and action space.
 data_dir: data/standard
@@ -18,8 +20,8 @@ model:
   encoder: resnet
   rgb_size: 224
   depth_size: 256
-  rgb_weights: null
-  depth_weights: null
+  rgb_weights: runs/pretrain-paper/rgb.pt
+  depth_weights: runs/pretrain-paper/depth.pt
   freeze_encoders: true
   hidden_size: 512
   instruction_hidden_size: 128

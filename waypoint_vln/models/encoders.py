@@ -11,6 +11,13 @@ Every encoder takes a batch of frames channels-last, as the env emits them (RGB 
   (32 base planes, GroupNorm with 16 groups), 2x average pooling in front and the 3x3
   `compression` conv behind (128 x 4 x 4 at 256 px); names match a DD-PPO checkpoint's
   `...net.visual_encoder.*` entries.
+
+Weight files (`model.rgb_weights` / `model.depth_weights`, `resolve_weight_path`): a plain path,
+or `pkg:NAME` for a file shipped with the package under `waypoint_vln/resources/NAME` (in a clone
+also reachable as `checkpoints/NAME`), e.g. `pkg:encoders/compact-rgb.pt`. `load_encoder_weights`
+reads the state-dict format of each encoder kind: compact encoders' own names (`net.0.weight`,
+...), torchvision `resnet18` names, habitat DD-PPO `visual_encoder.*` names; `waypoint-vln
+pretrain` writes all three (docs/pretrain.md).
 """
 
 from __future__ import annotations
@@ -21,6 +28,10 @@ import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+PACKAGE_WEIGHTS_PREFIX = "pkg:"
+"""A weight path starting with this names a file under `SHIPPED_WEIGHTS_DIR`."""
+SHIPPED_WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "resources"
+"""Where `pkg:` weight names point (package data: present in a clone and in an installed wheel)."""
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 
@@ -219,10 +230,23 @@ class DDPPODepthEncoder(nn.Module):
         return self.compression(self.backbone(x))
 
 
+def resolve_weight_path(value: str | Path) -> Path:
+    """The file of a `model.*_weights` value: `pkg:NAME` -> `SHIPPED_WEIGHTS_DIR / NAME`, any other
+    value is a path as given (relative to the working directory)."""
+    text = str(value)
+    if text.startswith(PACKAGE_WEIGHTS_PREFIX):
+        name = Path(text[len(PACKAGE_WEIGHTS_PREFIX):])
+        if name.is_absolute() or ".." in name.parts or not name.parts:
+            raise WeightFileError(f"{text}: a `pkg:` weight name is a relative path inside the package, e.g. pkg:encoders/compact-rgb.pt")
+        return SHIPPED_WEIGHTS_DIR / name
+    return Path(text)
+
+
 def _read_state_dict(path: str | Path) -> dict[str, Tensor]:
-    path = Path(path)
+    path = resolve_weight_path(path)
     if not path.exists():
-        raise WeightFileError(f"{path}: weight file not found (set the path in the model config or leave it empty)")
+        raise WeightFileError(f"{path}: weight file not found (`waypoint-vln pretrain --config pretrain-...` "
+                              f"writes encoder weights, docs/pretrain.md; or leave the path empty)")
     try:
         obj = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # torch raises several types for corrupt / foreign files
@@ -244,6 +268,13 @@ def _load_exact(module: nn.Module, weights: dict[str, Tensor], path: str | Path,
                  (("missing", missing), ("unexpected", unexpected), ("shape mismatch", wrong)) if keys]
         raise WeightFileError(f"{path}: not a {what} state dict ({'; '.join(parts)})")
     module.load_state_dict(weights)
+
+
+def load_compact_weights(encoder: CompactEncoder, path: str | Path) -> None:
+    """Load a `CompactEncoder` state dict (names `net.<i>.weight` / `.bias`, as `state_dict()`
+    writes them); the channels, patch and modality must match the file's."""
+    _load_exact(encoder, _read_state_dict(path), path, f"compact {encoder.modality} encoder "
+                f"(channels {[m.out_channels for m in encoder.net if isinstance(m, nn.Conv2d)]})")
 
 
 def load_resnet18_weights(encoder: ResNet18Encoder, path: str | Path) -> None:
@@ -270,3 +301,29 @@ def load_ddppo_depth_weights(encoder: DDPPODepthEncoder, path: str | Path) -> No
     if any(k.startswith("running_mean_and_var.") for k in weights) and not isinstance(encoder.running_mean_and_var, _RunningMeanAndVar):
         encoder.running_mean_and_var = _RunningMeanAndVar(1)
     _load_exact(encoder, weights, path, "DD-PPO ResNet-50 depth encoder")
+
+
+DDPPO_FILE_PREFIX = "actor_critic.net.visual_encoder."
+"""Where a habitat DD-PPO checkpoint keeps its depth encoder; `encoder_file_state` writes it so."""
+
+
+def encoder_file_state(encoder: nn.Module) -> dict[str, Tensor]:
+    """The state dict to save as `encoder`'s weight file, in its kind's format (`load_encoder_weights`
+    reads it back): compact and ResNet-18 (torchvision names) as `state_dict()`, DD-PPO depth with
+    habitat's `actor_critic.net.visual_encoder.` prefix. Tensors are detached CPU copies."""
+    state = {k: v.detach().cpu().clone() for k, v in encoder.state_dict().items()}
+    if isinstance(encoder, DDPPODepthEncoder):
+        return {DDPPO_FILE_PREFIX + k: v for k, v in state.items()}
+    return state
+
+
+def load_encoder_weights(encoder: nn.Module, path: str | Path) -> None:
+    """Load `path` (`resolve_weight_path`) into any encoder of this module by its kind's format."""
+    if isinstance(encoder, CompactEncoder):
+        load_compact_weights(encoder, path)
+    elif isinstance(encoder, ResNet18Encoder):
+        load_resnet18_weights(encoder, path)
+    elif isinstance(encoder, DDPPODepthEncoder):
+        load_ddppo_depth_weights(encoder, path)
+    else:
+        raise TypeError(f"load_encoder_weights: no weight format for {type(encoder).__name__}")

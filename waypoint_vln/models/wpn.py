@@ -45,8 +45,7 @@ from waypoint_vln.models.encoders import (
     DDPPODepthEncoder,
     ResNet18Encoder,
     freeze,
-    load_ddppo_depth_weights,
-    load_resnet18_weights,
+    load_encoder_weights,
 )
 from waypoint_vln.models.heads import HEAD_KINDS, ComponentHead
 from waypoint_vln.models.instruction import InstructionEncoder
@@ -87,11 +86,19 @@ class ModelConfig:
     compact_patch: int = 4
     """Kernel size and stride (pixels) of the compact encoder's first conv."""
     rgb_weights: str | None = None
-    """Path of a torchvision resnet18 state dict for the RGB encoder (`resnet` only; None = random init)."""
+    """Weight file of the RGB encoder (None = random init): a compact encoder's state dict or a
+    torchvision resnet18 one; a path, or `pkg:NAME` for a file shipped in the package
+    (`models.encoders.resolve_weight_path`, e.g. `pkg:encoders/compact-rgb.pt`)."""
     depth_weights: str | None = None
-    """Path of a habitat DD-PPO checkpoint for the depth encoder (`resnet` only; None = random init)."""
+    """Weight file of the depth encoder (None = random init): a compact encoder's state dict or a
+    habitat DD-PPO checkpoint; a path or `pkg:NAME` as for `rgb_weights`."""
     freeze_encoders: bool = False
-    """Freeze both visual encoders (no gradients, eval-mode normalisation); the paper freezes them."""
+    """Freeze both visual encoders (no gradients, eval-mode normalisation); the paper freezes them.
+    A training config that freezes an encoder without its weight file is refused
+    (`frozen_weights_problem`) unless `allow_random_frozen_encoders`."""
+    allow_random_frozen_encoders: bool = False
+    """Accept `freeze_encoders` with `rgb_weights` / `depth_weights` empty (frozen random encoders:
+    only for timing and ablations)."""
     freeze_embeddings: bool = True
     """Keep the GloVe embedding matrix fixed."""
     instruction_hidden_size: int = 64
@@ -168,8 +175,6 @@ class ModelConfig:
             raise ModelConfigError(f"model.compact_channels: need positive channel counts, got {self.compact_channels}")
         if self.encoder == "resnet" and self.depth_size < 64:
             raise ModelConfigError(f"model.depth_size: the DD-PPO ResNet-50 needs >= 64 px, got {self.depth_size}")
-        if self.encoder == "compact" and (self.rgb_weights or self.depth_weights):
-            raise ModelConfigError("model.rgb_weights / depth_weights: pretrained weights need `encoder: resnet`")
         if not 0.0 < self.max_offset_deg <= 180.0:
             raise ModelConfigError(f"model.max_offset_deg: must be in (0, 180], got {self.max_offset_deg}")
         if not 0.0 <= self.min_distance < self.max_distance:
@@ -182,6 +187,18 @@ class ModelConfig:
             raise ModelConfigError(f"model.fixed_distance: must be > 0, got {self.fixed_distance}")
         if self.min_offset_sigma_deg <= 0 or self.min_distance_sigma <= 0:
             raise ModelConfigError("model.min_offset_sigma_deg / min_distance_sigma: sigma floors must be > 0")
+
+    def frozen_weights_problem(self) -> str | None:
+        """Why training this config would learn through frozen random encoders (None when it would
+        not): `freeze_encoders` with an empty `rgb_weights` or `depth_weights`, and no
+        `allow_random_frozen_encoders`. Trainers refuse such a config; a policy whose weights come
+        from a checkpoint is not concerned."""
+        missing = [f"model.{key}" for key in ("rgb_weights", "depth_weights") if not getattr(self, key)]
+        if not self.freeze_encoders or not missing or self.allow_random_frozen_encoders:
+            return None
+        return (f"model.freeze_encoders is true but {' and '.join(missing)} {'is' if len(missing) == 1 else 'are'} empty: "
+                f"frozen random encoders learn nothing; give weight files (`waypoint-vln pretrain`, or the shipped "
+                f"pkg:encoders/compact-*.pt), set model.freeze_encoders: false, or model.allow_random_frozen_encoders: true")
 
 
 class PolicyOutput(NamedTuple):
@@ -201,16 +218,18 @@ def batch_observations(observations: list[dict], device: torch.device | str = "c
     return {key: torch.as_tensor(np.stack([np.asarray(o[key]) for o in observations])).to(device) for key in observations[0]}
 
 
-def _build_encoders(config: ModelConfig, load_pretrained: bool) -> tuple[nn.Module, nn.Module]:
+def build_encoders(config: ModelConfig, load_pretrained: bool = True) -> tuple[nn.Module, nn.Module]:
+    """The (RGB, depth) encoders of `config.encoder`, with `rgb_weights` / `depth_weights` loaded
+    when `load_pretrained` and frozen when `freeze_encoders` (the policy's and pretraining's one
+    way to make them)."""
     if config.encoder == "compact":
         rgb = CompactEncoder("rgb", config.compact_channels, config.compact_patch)
         depth = CompactEncoder("depth", config.compact_channels, config.compact_patch)
     else:
         rgb, depth = ResNet18Encoder(), DDPPODepthEncoder(config.depth_size)
-        if load_pretrained and config.rgb_weights:
-            load_resnet18_weights(rgb, config.rgb_weights)
-        if load_pretrained and config.depth_weights:
-            load_ddppo_depth_weights(depth, config.depth_weights)
+    for encoder, weights in ((rgb, config.rgb_weights), (depth, config.depth_weights)):
+        if load_pretrained and weights:
+            load_encoder_weights(encoder, weights)
     if config.freeze_encoders:
         freeze(rgb), freeze(depth)
     return rgb, depth
@@ -227,7 +246,7 @@ class WaypointPolicy(nn.Module):
         super().__init__()
         config.validate()
         self.config = config
-        self.rgb_encoder, self.depth_encoder = _build_encoders(config, load_pretrained)
+        self.rgb_encoder, self.depth_encoder = build_encoders(config, load_pretrained)
         cv, cd = self.rgb_encoder.out_channels, self.depth_encoder.out_channels
         self.rgb_channels, self.depth_channels = cv, cd
         self.instruction_encoder = InstructionEncoder(embeddings, config.instruction_hidden_size, config.freeze_embeddings)

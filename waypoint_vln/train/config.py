@@ -199,6 +199,9 @@ class ExperimentConfig:
             self.model.validate()
         except ValueError as e:
             raise ConfigError(str(e)) from e
+        frozen_problem = self.model.frozen_weights_problem()
+        if frozen_problem and not self.train.init_checkpoint:   # an init checkpoint brings the encoder weights
+            raise ConfigError(frozen_problem)
         for key in ("rgb_size", "depth_size"):
             if getattr(self.env, key) != getattr(self.model, key):
                 raise ConfigError(
@@ -216,23 +219,24 @@ SHIPPED_CONFIGS_DIR = Path(__file__).resolve().parents[1] / "configs"
 """The experiment configs installed with the package (`waypoint_vln/configs/*.yaml`)."""
 
 
-def shipped_configs() -> list[str]:
-    """Names of the shipped experiment configs (`train --config NAME`), sorted."""
-    return sorted(p.stem for p in SHIPPED_CONFIGS_DIR.glob("*.yaml"))
+def shipped_configs(shipped_dir: Path = SHIPPED_CONFIGS_DIR) -> list[str]:
+    """Names of the shipped configs in `shipped_dir` (default: the experiment configs, `train
+    --config NAME`), sorted."""
+    return sorted(p.stem for p in shipped_dir.glob("*.yaml"))
 
 
-def config_path(name_or_path: str | Path) -> Path:
-    """The YAML file of `name_or_path`: that file when it exists, else the shipped config of that
-    name (`wpn-dc` or `wpn-dc.yaml`); ConfigError listing the shipped names otherwise."""
+def config_path(name_or_path: str | Path, shipped_dir: Path = SHIPPED_CONFIGS_DIR) -> Path:
+    """The YAML file of `name_or_path`: that file when it exists, else the config of that name
+    (`wpn-dc` or `wpn-dc.yaml`) shipped in `shipped_dir`; ConfigError listing the shipped names otherwise."""
     path = Path(name_or_path)
     if path.is_file():
         return path
     if path.parent == Path(".") and path.suffix in ("", ".yaml"):
-        shipped = SHIPPED_CONFIGS_DIR / f"{path.name.removesuffix('.yaml')}.yaml"
+        shipped = shipped_dir / f"{path.name.removesuffix('.yaml')}.yaml"
         if shipped.is_file():
             return shipped
     raise ConfigError(f"{name_or_path}: no such config file and no shipped config of that name; "
-                      f"shipped: {', '.join(shipped_configs())}")
+                      f"shipped: {', '.join(shipped_configs(shipped_dir))}")
 
 
 def load_experiment(name_or_path: str | Path, overrides: list[str] | None = None) -> ExperimentConfig:

@@ -67,9 +67,10 @@ def _to_tuples(x: Any) -> Any:
     return tuple(_to_tuples(v) for v in x) if isinstance(x, list) else x
 
 
-def check_resume_config(saved: dict, current: dict, path: str | Path) -> None:
-    """Raise ConfigError listing every key (except RESUME_TOLERATED) that differs from the checkpoint's."""
-    changed = [d for d in diff(saved, current) if d.split(":", 1)[0] not in RESUME_TOLERATED]
+def check_resume_config(saved: dict, current: dict, path: str | Path,
+                        tolerated: tuple[str, ...] = RESUME_TOLERATED) -> None:
+    """Raise ConfigError listing every key (except `tolerated`) that differs from the checkpoint's."""
+    changed = [d for d in diff(saved, current) if d.split(":", 1)[0] not in tolerated]
     if changed:
         raise ConfigError(
             f"cannot resume from {path}: the config differs from the checkpoint's in "
