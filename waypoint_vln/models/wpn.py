@@ -417,21 +417,25 @@ class WaypointPolicy(nn.Module):
         prev_actions = obs["prev_action"].to(dtype)
         prev_frames = obs["prev_frame"].long()
 
+        # Everything that does not depend on the recurrent state is computed for all T steps at
+        # once, outside the loop: the context C of step t is the pooled map of step t - 1's
+        # chosen frame (step 0: the one carried in `rnn_states`), zero at an episode start.
+        h_vis, h_a, prev_rgb, prev_depth = self._split_state(rnn_states)
+        previous = torch.cat([torch.cat([prev_rgb, prev_depth], dim=-1).unsqueeze(0),
+                              torch.cat([pooled_rgb, pooled_depth], dim=-1)[:-1]])  # [T, N, 12, Cv + Cd]
+        chosen = prev_frames.clamp(min=0)[..., None, None].expand(-1, -1, 1, previous.shape[-1])
+        has_prev = ((prev_frames >= 0) & (masks > 0)).to(dtype).unsqueeze(-1)
+        ctx = F.relu(self.context(previous.gather(2, chosen).squeeze(2))) * has_prev
+        visual_inputs = torch.cat([summary, ctx, prev_actions], dim=-1)  # [T, N, summary + context + 4]
+
         # Per-step views via unbind (its backward stacks the step gradients once; indexing [t]
         # would allocate a zero gradient of the full tensor for every step).
-        steps = zip(masks.unbind(0), prev_frames.unbind(0), prev_actions.unbind(0), summary.unbind(0),
-                    instr.unbind(0), instr_mask.unbind(0), rgb_positions.unbind(0), depth_positions.unbind(0),
-                    angles.unbind(0), pooled_rgb.unbind(0), pooled_depth.unbind(0), strict=True)
-        h_vis, h_a, prev_rgb, prev_depth = self._split_state(rnn_states)
-        rows = torch.arange(n, device=masks.device)
+        steps = zip(masks.unsqueeze(-1).unbind(0), visual_inputs.unbind(0), prev_actions.unbind(0), instr.unbind(0),
+                    instr_mask.unbind(0), rgb_positions.unbind(0), depth_positions.unbind(0), angles.unbind(0), strict=True)
         frames_out, hidden_out = [], []
-        for mask, prev_frame, prev_action, summ, s, s_mask, rgb_pos, depth_pos, angle, p_rgb, p_depth in steps:
-            m = mask.unsqueeze(-1)
+        for m, visual_input, prev_action, s, s_mask, rgb_pos, depth_pos, angle in steps:
             h_vis, h_a = h_vis * m, h_a * m
-            has_prev = ((prev_frame >= 0) & (mask > 0)).to(dtype).unsqueeze(-1)
-            idx = prev_frame.clamp(min=0)
-            ctx = F.relu(self.context(torch.cat([prev_rgb[rows, idx], prev_depth[rows, idx]], dim=-1))) * has_prev
-            h_vis = self.visual_gru(torch.cat([summ, ctx, prev_action], dim=-1), h_vis)
+            h_vis = self.visual_gru(visual_input, h_vis)
             s_hat, _ = self.instruction_attention(h_vis, s, s_mask)
             v_hat, _ = self.rgb_spatial_attention(s_hat, rgb_pos)  # [N, 12, rgb_feature_size]
             d_hat, _ = self.depth_spatial_attention(s_hat, depth_pos)
@@ -440,7 +444,6 @@ class WaypointPolicy(nn.Module):
             h_a = self.action_gru(torch.cat([x, s_hat, h_vis, prev_action], dim=-1), h_a)
             frames_out.append(frames)
             hidden_out.append(h_a)
-            prev_rgb, prev_depth = p_rgb, p_depth
 
         frames_all = torch.cat(frames_out)  # [T*N, 12, F]
         hidden = torch.cat(hidden_out)  # [T*N, H]
@@ -449,7 +452,7 @@ class WaypointPolicy(nn.Module):
         head_in = torch.cat([frames_all, hidden.unsqueeze(1).expand(-1, NUM_FRAMES, -1)], dim=-1)
         dist = WaypointDistribution(pano_logits, self.offset_head(head_in), self.distance_head(head_in))
         value = self.value_head(hidden).view(t_len, n)
-        states = torch.cat([h_vis, h_a, prev_rgb.flatten(1), prev_depth.flatten(1)], dim=1)
+        states = torch.cat([h_vis, h_a, pooled_rgb[-1].flatten(1), pooled_depth[-1].flatten(1)], dim=1)
         return PolicyOutput(dist, value, states)
 
     @torch.no_grad()

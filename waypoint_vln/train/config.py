@@ -143,12 +143,21 @@ class ILConfig:
     """Weight of the STOP class in the Pano cross-entropy (1 = unweighted)."""
     data_dir: str = ""
     """Where collected episodes are written (one .pt shard per episode); '' = <out_dir>/il_data."""
+    store_features: bool = True
+    """With frozen encoders (`model.freeze_encoders`), shards keep the encoders' feature maps
+    (float16) instead of the frames: each visited state is encoded once, at collection."""
+    bptt_steps: int = 0
+    """Truncated backpropagation through time: gradients flow through at most this many steps of
+    a sequence (the update runs it in chunks, freeing each chunk's graph); 0 = whole sequences.
+    The loss value does not depend on it."""
 
     def validate(self) -> None:
         if self.mode not in ("teacher_forcing", "dagger"):
             raise ConfigError(f"il.mode={self.mode!r}: expected 'teacher_forcing' or 'dagger'")
         if self.batch_episodes < 1 or self.iterations < 1 or self.epochs_per_iteration < 1:
             raise ConfigError("il.batch_episodes, il.iterations and il.epochs_per_iteration must be >= 1")
+        if self.bptt_steps < 0:
+            raise ConfigError(f"il.bptt_steps={self.bptt_steps}: expected >= 1 steps, or 0 for whole sequences")
         if not 0.0 <= self.beta <= 1.0:
             raise ConfigError(f"il.beta={self.beta}: expected a probability in [0, 1]")
         if not 0.0 <= self.beta_decay <= 1.0:

@@ -8,23 +8,33 @@ waypoint whose straight segment is blocked is replaced by the nearest clear one 
 
 Collection round k executes the expert's label with probability beta_k = il.beta * il.beta_decay**k
 and the policy's sampled action otherwise (teacher forcing: beta = 1, one round). Every episode is
-written as one shard `<data>/iter<k>/<episode_id>.pt` (compact observations: RGB uint8, depth
-float16, the instruction once; the labels); DAgger trains on the union of all rounds so far.
+written as one shard `<data>/iter<k>/<episode_id>.pt` (compact observations, the instruction
+once, the labels); DAgger trains on the union of all rounds so far. The observations are the
+frames (RGB uint8, depth float16) or, with frozen encoders and `il.store_features`, the encoders'
+feature maps (`rgb_features`, `depth_features`, float16, computed once per visited state in one
+no-grad batch over the envs; the shard records a fingerprint of the encoder weights and the
+update refuses shards whose fingerprint differs from the policy's).
 
 Loss per step (valid steps of whole sequences run through the recurrent model, the observed
 previous actions being the executed ones): cross-entropy of the Pano label (12 frames + STOP,
 STOP weighted by il.stop_weight) + for non-STOP labels the negative log-likelihood of the label's
 offset and distance under the chosen frame's heads (cross-entropy for discrete heads, truncated
-Gaussian NLL for continuous ones, nothing for fixed heads).
+Gaussian NLL for continuous ones, nothing for fixed heads). Each term is averaged over the whole
+batch. With `il.bptt_steps` = k > 0 the sequences run in chunks of k steps, the recurrent state
+carried across chunks but detached (truncated BPTT): the loss value is the same as unchunked,
+gradients stop at chunk boundaries, and k >= the longest sequence is the unchunked step exactly.
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -38,7 +48,7 @@ from waypoint_vln.fileio import DataFileError, atomic_write_bytes
 from waypoint_vln.geometry import FRAME_SPACING_RAD, NUM_FRAMES, wrap_angle
 from waypoint_vln.models.checkpoint import Checkpoint
 from waypoint_vln.models.distributions import WaypointActionBatch, WaypointDistribution
-from waypoint_vln.models.wpn import ModelConfig, WaypointPolicy
+from waypoint_vln.models.wpn import FEATURE_KEYS, ModelConfig, WaypointPolicy, batch_observations
 from waypoint_vln.progress import ProgressBar
 from waypoint_vln.sim.agent import forward_vector
 from waypoint_vln.train.builders import expert_for, make_envs
@@ -117,15 +127,53 @@ def label_batch(labels: list[WaypointAction]) -> WaypointActionBatch:
 
 # ---------------------------------------------------------------- shards on disk
 
+FRAME_KEYS = ("rgb", "depth")
+"""The pixel observations a shard stores when it does not store `models.wpn.FEATURE_KEYS`."""
 
-def _compact(obs: dict) -> dict:
-    return {"rgb": np.asarray(obs["rgb"], dtype=np.uint8), "depth": np.asarray(obs["depth"], dtype=np.float16),
-            "prev_action": np.asarray(obs["prev_action"], dtype=np.float32),
+
+def encoder_fingerprint(policy: WaypointPolicy) -> str:
+    """SHA-256 (hex) of the visual encoders' weights: which encoders computed a shard's features."""
+    digest = hashlib.sha256()
+    for module in (policy.rgb_encoder, policy.depth_encoder):
+        for name, tensor in module.state_dict().items():
+            digest.update(name.encode())
+            digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+    return digest.hexdigest()
+
+
+class FrozenFeatures:
+    """The frozen encoders of `policy` as a collection step uses them: `encode(observations)`
+    returns per observation its `rgb_features` / `depth_features` maps (float32 numpy), all
+    observations encoded in one no-grad batch on `device`; `fingerprint` names the weights."""
+
+    def __init__(self, policy: WaypointPolicy, device: torch.device | str = "cpu"):
+        if not policy.config.freeze_encoders:
+            raise ValueError("stored features need frozen encoders (model.freeze_encoders: true)")
+        self.policy, self.device = policy, device
+        self.fingerprint = encoder_fingerprint(policy)
+
+    @torch.no_grad()
+    def encode(self, observations: list[dict]) -> list[dict[str, np.ndarray]]:
+        frames = batch_observations([{k: o[k] for k in FRAME_KEYS} for o in observations], self.device)
+        maps = {k: v.cpu().numpy() for k, v in self.policy.encode(frames).items()}
+        return [{k: v[i] for k, v in maps.items()} for i in range(len(observations))]
+
+
+def _compact(obs: dict, features: dict[str, np.ndarray] | None = None) -> dict:
+    """A step's observation as a shard stores it: the frames (RGB uint8, depth float16) or, given,
+    the feature maps (float16), and the previous action."""
+    if features is None:
+        visual = {"rgb": np.asarray(obs["rgb"], dtype=np.uint8), "depth": np.asarray(obs["depth"], dtype=np.float16)}
+    else:
+        visual = {k: np.asarray(features[k], dtype=np.float16) for k in FEATURE_KEYS}
+    return {**visual, "prev_action": np.asarray(obs["prev_action"], dtype=np.float32),
             "prev_frame": np.asarray(obs["prev_frame"], dtype=np.int64)}
 
 
-def write_shard(path: Path, result: EpisodeResult, instruction: np.ndarray, beta: float) -> Path:
-    """One collected episode: stacked compact observations and labels (payload = (obs, label))."""
+def write_shard(path: Path, result: EpisodeResult, instruction: np.ndarray, beta: float,
+                encoder: str | None = None) -> Path:
+    """One collected episode: stacked compact observations and labels (payload = (obs, label));
+    `encoder`: the `encoder_fingerprint` of stored features (None when the shard stores frames)."""
     steps = [p[0] for p in result.payload]
     labels = label_batch([p[1] for p in result.payload])
     shard = {
@@ -136,6 +184,7 @@ def write_shard(path: Path, result: EpisodeResult, instruction: np.ndarray, beta
         "labels": {k: getattr(labels, k) for k in ("stop", "frame", "offset", "distance")},
         "success": result.success,
         "beta": beta,
+        "encoder": encoder,
     }
     buffer = io.BytesIO()
     torch.save(shard, buffer)
@@ -152,14 +201,42 @@ def read_shard(path: Path) -> dict:
     return shard
 
 
-def load_sequences(paths: list[Path]) -> tuple[dict[str, torch.Tensor], torch.Tensor, torch.Tensor, WaypointActionBatch]:
+def _visual_keys(shard: dict, path: Path, encoder: str | None) -> tuple[str, ...]:
+    """The visual observations `shard` stores; stored features must come from `encoder`."""
+    if not all(k in shard for k in FEATURE_KEYS):
+        return FRAME_KEYS
+    if shard.get("encoder") != encoder:
+        raise DataFileError(f"{path}: its features were computed by other encoder weights than this policy's; "
+                            f"delete the il data dir to recollect")
+    return FEATURE_KEYS
+
+
+class SequenceBatch(NamedTuple):
+    """Episodes padded to the longest (see `load_sequences`)."""
+
+    obs: dict[str, torch.Tensor]
+    masks: torch.Tensor
+    valid: torch.Tensor
+    labels: WaypointActionBatch
+
+
+def load_sequences(paths: list[Path], encoder: str | None = None) -> SequenceBatch:
     """Pad episodes to the longest: obs [T, B, ...], masks [T, B] (0 at t = 0), valid [T, B], and
-    the labels flattened time-major [T * B] (padding: STOP, excluded through `valid`)."""
+    the labels flattened time-major [T * B] (padding: STOP, excluded through `valid`).
+
+    The visual observations are the shards' frames or their stored feature maps (float32), one
+    kind for all shards; stored features must carry the fingerprint `encoder` (DataFileError
+    otherwise, naming the shard)."""
     shards = [read_shard(p) for p in paths]
+    visual = _visual_keys(shards[0], paths[0], encoder)
+    for path, shard in zip(paths[1:], shards[1:], strict=True):
+        if _visual_keys(shard, path, encoder) != visual:
+            raise DataFileError(f"{path}: stores {' / '.join(_visual_keys(shard, path, encoder))} but {paths[0]} "
+                                f"{' / '.join(visual)}; one IL data dir holds one kind (delete it to recollect)")
     T, B = max(len(s["prev_frame"]) for s in shards), len(shards)
     obs = {
-        "rgb": torch.zeros((T, B, *shards[0]["rgb"].shape[1:]), dtype=torch.uint8),
-        "depth": torch.zeros((T, B, *shards[0]["depth"].shape[1:]), dtype=torch.float32),
+        **{k: torch.zeros((T, B, *shards[0][k].shape[1:]), dtype=torch.uint8 if k == "rgb" else torch.float32)
+           for k in visual},
         "prev_action": torch.zeros(T, B, 4),
         "prev_frame": torch.full((T, B), -1, dtype=torch.int64),
         "instruction": torch.stack([s["instruction"] for s in shards]).unsqueeze(0).expand(T, -1, -1).contiguous(),
@@ -170,36 +247,58 @@ def load_sequences(paths: list[Path]) -> tuple[dict[str, torch.Tensor], torch.Te
               "offset": torch.zeros(T, B), "distance": torch.zeros(T, B)}
     for b, s in enumerate(shards):
         n = len(s["prev_frame"])
-        for k in ("rgb", "prev_action", "prev_frame"):
+        for k in (*visual, "prev_action", "prev_frame"):
             obs[k][:n, b] = s[k]
-        obs["depth"][:n, b] = s["depth"].float()
         valid[:n, b] = True
         for k in labels:
             labels[k][:n, b] = s["labels"][k].to(labels[k].dtype)
     masks = torch.ones(T, B)
     masks[0] = 0.0
     flat = WaypointActionBatch(**{k: v.reshape(-1) for k, v in labels.items()})
-    return obs, masks, valid, flat
+    return SequenceBatch(obs, masks, valid, flat)
 
 
 # ---------------------------------------------------------------- loss
 
 
+class LossTotals(NamedTuple):
+    """The normalisers of a batch's loss terms: the STOP-weighted count of valid steps (Pano
+    cross-entropy), valid non-STOP steps (offset / distance NLL), valid steps (accuracy)."""
+
+    pano: torch.Tensor
+    moving: torch.Tensor
+    valid: torch.Tensor
+
+
+def _pano_weights(labels: WaypointActionBatch, valid: torch.Tensor, stop_weight: float) -> torch.Tensor:
+    return valid * torch.where(labels.stop, torch.full_like(valid, stop_weight), torch.ones_like(valid))
+
+
+def loss_totals(labels: WaypointActionBatch, valid: torch.Tensor, stop_weight: float = 1.0) -> LossTotals:
+    """The `LossTotals` of a whole batch (labels and valid flattened [T * B])."""
+    valid = valid.reshape(-1).float()
+    return LossTotals(_pano_weights(labels, valid, stop_weight).sum().clamp(min=1e-8),
+                      (valid * (~labels.stop).float()).sum().clamp(min=1.0), valid.sum().clamp(min=1.0))
+
+
 def il_loss(dist: WaypointDistribution, labels: WaypointActionBatch, valid: torch.Tensor,
-            stop_weight: float = 1.0) -> tuple[torch.Tensor, dict[str, float]]:
-    """Loss over the valid steps (flattened [T * B]) and its pieces (see the module docstring)."""
+            stop_weight: float = 1.0, totals: LossTotals | None = None) -> tuple[torch.Tensor, dict[str, float]]:
+    """Loss over the valid steps (flattened [T * B]) and its pieces (see the module docstring).
+
+    `totals`: the normalisers of the whole batch when these steps are one chunk of it (default:
+    these steps' own), so that the chunks' losses and stats add up to the whole batch's."""
+    if totals is None:
+        totals = loss_totals(labels, valid, stop_weight)
     valid = valid.reshape(-1).float()
     parts = dist.log_prob_components(labels)
-    weights = valid * torch.where(labels.stop, torch.full_like(valid, stop_weight), torch.ones_like(valid))
-    pano = -(parts["pano"] * weights).sum() / weights.sum().clamp(min=1e-8)
+    pano = -(parts["pano"] * _pano_weights(labels, valid, stop_weight)).sum() / totals.pano
     moving = valid * (~labels.stop).float()
-    denom = moving.sum().clamp(min=1.0)
-    offset = -(parts["offset"] * moving).sum() / denom
-    distance = -(parts["distance"] * moving).sum() / denom
+    offset = -(parts["offset"] * moving).sum() / totals.moving
+    distance = -(parts["distance"] * moving).sum() / totals.moving
     loss = pano + offset + distance
     with torch.no_grad():
         predicted = dist.pano_logits.argmax(-1)
-        accuracy = ((predicted == labels.pano_index).float() * valid).sum() / valid.sum().clamp(min=1.0)
+        accuracy = ((predicted == labels.pano_index).float() * valid).sum() / totals.valid
     stats = {"loss/total": loss.item(), "loss/pano_ce": pano.item(), "loss/offset_nll": offset.item(),
              "loss/distance_nll": distance.item(), "il/pano_accuracy": accuracy.item()}
     return loss, stats
@@ -227,11 +326,13 @@ class ExpertPolicyMixture:
     """The actor of a collection round (`agents.runner.Actor`): at every step it computes the
     expert's label in the model's action space and keeps (compact observation, label) as the step's
     payload; the env executes the label with probability `beta`, else the policy's sampled action
-    (`policy` None: always the label)."""
+    (`policy` None: always the label). With `features`, the step's frames are encoded once, the
+    payload keeps the feature maps and the policy acts on them."""
 
-    def __init__(self, cfg: ExperimentConfig, policy: PolicyActor | None, beta: float, coins: np.random.Generator):
+    def __init__(self, cfg: ExperimentConfig, policy: PolicyActor | None, beta: float, coins: np.random.Generator,
+                 features: FrozenFeatures | None = None):
         self.model, self.expert = cfg.model, expert_for(cfg.model)
-        self.policy, self.beta, self.coins = policy, beta, coins
+        self.policy, self.beta, self.coins, self.features = policy, beta, coins, features
         self.instructions: dict[str, np.ndarray] = {}
         """Instruction tokens of every episode played (by episode id), for its shard."""
 
@@ -240,21 +341,34 @@ class ExpertPolicyMixture:
             self.policy.start(slot)
 
     def act(self, slots: list[int], envs: list, observations: list[dict]) -> list[tuple[WaypointAction, tuple]]:
-        proposals = self.policy.actions(slots, observations) if self.policy is not None else [None] * len(slots)
+        features = self.features.encode(observations) if self.features is not None else [None] * len(slots)
+        if self.policy is not None:
+            seen = observations if self.features is None else [
+                {**{k: v for k, v in o.items() if k not in FRAME_KEYS}, **f} for o, f in zip(observations, features, strict=True)]
+            proposals = self.policy.actions(slots, seen)
+        else:
+            proposals = [None] * len(slots)
         choices = []
-        for env, obs, proposal in zip(envs, observations, proposals, strict=True):
+        for env, obs, feats, proposal in zip(envs, observations, features, proposals, strict=True):
             label = to_model_space(self.expert.next_waypoint(env.sim, env.goal), self.model, clear_path_check(env.sim))
             self.instructions[str(env.episode.episode_id)] = obs["instruction"]
             use_expert = proposal is None or self.coins.random() < self.beta
-            choices.append((label if use_expert else proposal, (_compact(obs), label)))
+            choices.append((label if use_expert else proposal, (_compact(obs, feats), label)))
         return choices
+
+
+def stores_features(cfg: ExperimentConfig) -> bool:
+    """Whether IL shards store encoder feature maps instead of frames (frozen encoders and
+    `il.store_features`)."""
+    return cfg.model.freeze_encoders and cfg.il.store_features
 
 
 def collect_round(cfg: ExperimentConfig, envs: list, policy: WaypointPolicy, round_index: int, data_dir: Path,
                   device: torch.device, on_episode: Callable[[EpisodeResult], None] | None = None,
                   should_stop: Callable[[], bool] | None = None) -> list[Path]:
     """Roll out the expert/policy mixture of round `round_index` and write one shard per episode
-    (a stopped round writes the episodes it finished)."""
+    (a stopped round writes the episodes it finished); the shards store feature maps when
+    `stores_features(cfg)`."""
     beta = round_beta(cfg, round_index)
     coins = seeding.rng(cfg.seed, seeding.RunStream.DAGGER_COINS, round_index)
     generator = torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, seeding.TorchStream.DAGGER_ACTIONS, round_index))
@@ -262,11 +376,13 @@ def collect_round(cfg: ExperimentConfig, envs: list, policy: WaypointPolicy, rou
     out_dir = data_dir / f"iter{round_index:03d}"
     paths: list[Path] = []
     sampler = PolicyActor(policy, len(envs), deterministic=False, generator=generator, device=device) if beta < 1.0 else None
-    actor = ExpertPolicyMixture(cfg, sampler, beta, coins)
+    features = FrozenFeatures(policy, device) if stores_features(cfg) else None
+    actor = ExpertPolicyMixture(cfg, sampler, beta, coins, features)
+    fingerprint = features.fingerprint if features is not None else None
 
     def finished(result: EpisodeResult) -> None:
         instruction = actor.instructions.pop(result.episode_id)
-        paths.append(write_shard(out_dir / f"{result.episode_id}.pt", result, instruction, beta))
+        paths.append(write_shard(out_dir / f"{result.episode_id}.pt", result, instruction, beta, fingerprint))
         if on_episode is not None:
             on_episode(result)
 
@@ -304,6 +420,7 @@ class ILTrainer(Trainer):
         self.counters = {"epochs": 0, "gradient_steps": 0, "samples": 0}
         self.shards: dict[int, list[str]] = {}
         self._train_envs: list | None = None
+        self._encoder_fingerprint: str | None = None
 
     # ---- sizes and schedule
     @property
@@ -363,15 +480,54 @@ class ILTrainer(Trainer):
         super().close()
 
     # ---- one gradient step
+    def stored_encoder(self) -> str | None:
+        """The fingerprint the shards' stored features must carry (None when shards store frames)."""
+        if not stores_features(self.cfg):
+            return None
+        if self._encoder_fingerprint is None:  # frozen: computed once, after any checkpoint was loaded
+            self._encoder_fingerprint = encoder_fingerprint(self.policy)
+        return self._encoder_fingerprint
+
+    def load_batch(self, paths: list[Path]) -> SequenceBatch:
+        """The episodes at `paths` as one padded batch (stored features checked against the policy's encoders)."""
+        return load_sequences(paths, self.stored_encoder())
+
+    def loaded_ahead(self, batches: list[list[Path]]) -> Iterator[SequenceBatch]:
+        """The `batches` loaded in order, each next one read in a background thread while the
+        caller trains on the current one (the shard reads overlap the gradient step)."""
+        self.stored_encoder()  # the fingerprint is computed here, not in the thread
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            pending = pool.submit(self.load_batch, batches[0]) if batches else None
+            for i in range(len(batches)):
+                batch = pending.result()
+                pending = pool.submit(self.load_batch, batches[i + 1]) if i + 1 < len(batches) else None
+                yield batch
+
     def gradient_step(self, paths: list[Path]) -> dict[str, float]:
-        obs, masks, valid, labels = load_sequences(paths)
+        """One optimizer step on the episodes at `paths` (see `update`)."""
+        return self.update(self.load_batch(paths))
+
+    def update(self, batch: SequenceBatch) -> dict[str, float]:
+        """One optimizer step on `batch`, in chunks of `il.bptt_steps` steps (whole sequences
+        when 0; see the module docstring); returns the batch's loss stats."""
+        obs, masks, valid, labels = batch
         T, B = masks.shape
-        obs = {k: v.to(self.device) for k, v in obs.items()}
-        out = self.policy.forward_sequence(obs, self.policy.initial_state(B, self.device), masks.to(self.device))
+        obs, masks, valid = {k: v.to(self.device) for k, v in obs.items()}, masks.to(self.device), valid.to(self.device)
         labels = WaypointActionBatch(**{k: getattr(labels, k).to(self.device) for k in ("stop", "frame", "offset", "distance")})
-        loss, stats = il_loss(out.distribution, labels, valid.to(self.device), self.cfg.il.stop_weight)
+        totals = loss_totals(labels, valid, self.cfg.il.stop_weight)
+        chunk = self.cfg.il.bptt_steps or T
+        state = self.policy.initial_state(B, self.device)
+        stats: dict[str, float] = {}
         self.optimizer.zero_grad()
-        loss.backward()
+        for start in range(0, T, chunk):
+            steps, rows = slice(start, start + chunk), slice(start * B, (start + chunk) * B)
+            out = self.policy.forward_sequence({k: v[steps] for k, v in obs.items()}, state, masks[steps])
+            chunk_labels = WaypointActionBatch(**{k: getattr(labels, k)[rows] for k in ("stop", "frame", "offset", "distance")})
+            loss, part = il_loss(out.distribution, chunk_labels, valid[steps], self.cfg.il.stop_weight, totals)
+            loss.backward()
+            state = out.rnn_states.detach()
+            for key, value in part.items():
+                stats[key] = stats.get(key, 0.0) + value
         stats["il/grad_norm"] = float(torch.nn.utils.clip_grad_norm_(self.parameters, self.cfg.il.max_grad_norm))
         self.optimizer.step()
         self.counters["gradient_steps"] += 1
@@ -416,8 +572,8 @@ class ILTrainer(Trainer):
                 batches = self._epoch_batches(k, pos["epoch"])
                 sums: dict[str, float] = {}
                 started, samples0 = time.perf_counter(), self.counters["samples"]
-                while pos["batch"] < len(batches):
-                    stats = self.gradient_step(batches[pos["batch"]])
+                for batch in self.loaded_ahead(batches[pos["batch"]:]):
+                    stats = self.update(batch)
                     pos["batch"] += 1
                     for key, v in stats.items():
                         sums[key] = sums.get(key, 0.0) + v
