@@ -59,6 +59,6 @@ def test_stats_reports_language_divergences_against_the_reference(tiny_benchmark
     result = runner.invoke(app, ["data", "stats", str(tiny_benchmark / "val_unseen" / "val_unseen.json.gz"),
                                  "--reference", str(reference)])
     assert result.exit_code == 0, result.output
-    for label in ("distinct words", "10 most frequent openings", "three-word phrases", "unigram Jensen-Shannon",
-                  "bigram Jensen-Shannon"):
-        assert label in " ".join(result.output.split()), label
+    for label in ("distinct words", "top-10 openings, sentence share", "distinct 3-word phrases / all",
+                  "unigram JSD to reference, bits", "bigram JSD to reference, bits"):
+        assert label in result.output, label

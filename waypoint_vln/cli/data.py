@@ -98,11 +98,11 @@ _ROWS = (
     ("unk_token_rate", "UNK share of tokens", "{:.2%}"),
     ("distinct_words", "distinct words", "{:.0f}"),
     ("sentences_mean", "sentences per instruction, mean", "{:.2f}"),
-    ("top_openings_share", "share of sentences opened by the 10 most frequent openings", "{:.1%}"),
-    ("top_opening", "most frequent opening (share of sentences)", "{}"),
-    ("distinct_trigram_share", "distinct three-word phrases / all", "{:.3f}"),
-    ("unigram_jsd_bits", "unigram Jensen-Shannon divergence to the reference (bits)", "{:.3f}"),
-    ("bigram_jsd_bits", "bigram Jensen-Shannon divergence to the reference (bits)", "{:.3f}"),
+    ("top_openings_share", "top-10 openings, sentence share", "{:.1%}"),
+    ("top_opening", "most frequent opening (share)", "{}"),
+    ("distinct_trigram_share", "distinct 3-word phrases / all", "{:.3f}"),
+    ("unigram_jsd_bits", "unigram JSD to reference, bits", "{:.3f}"),
+    ("bigram_jsd_bits", "bigram JSD to reference, bits", "{:.3f}"),
 )
 
 
