@@ -5,13 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from waypoint_vln.builtin.furniture import REQUIRED_CATEGORIES
+from waypoint_vln.builtin.furniture import RAILING_HEIGHT, REQUIRED_CATEGORIES, WALL_DECOR_DEPTH
 from waypoint_vln.builtin.layout import (
     DOOR_WIDTH_RANGE,
     FOOTPRINT_RANGE,
     ROOM_COUNT_RANGE,
+    ROOM_MATERIALS,
     ROOM_TYPES,
     WALL_HEIGHT,
+    WALL_THICKNESS,
     generate_house,
 )
 from waypoint_vln.data.vocab import r2r_vocab
@@ -138,3 +140,73 @@ def test_house_survives_save_and_load(tmp_path, houses):
     loaded = Scene.load(houses[2].save(tmp_path / "h.glb"))
     assert _annotations(loaded) == _annotations(houses[2])
     np.testing.assert_allclose(loaded.mesh.triangles, houses[2].mesh.triangles, atol=1e-5)
+
+
+def test_r2r_region_types_and_landmarks_appear(houses):
+    types = {r.type for h in houses.values() for r in h.rooms}
+    categories = {o.category for h in houses.values() for o in h.objects}
+    assert len(types) >= 14, types
+    assert {"porch", "closet", "toilet", "gym", "bar", "garage", "library"} <= types
+    assert {"painting", "window", "mirror", "fireplace", "railing", "bench", "stool"} <= categories
+    assert all(len(ROOM_MATERIALS[t]) >= 2 for t in ROOM_TYPES)  # rooms of one type differ
+
+
+def _touches(lo, hi, value, depth) -> bool:
+    """Whether the interval [lo, hi] lies within `depth` of `value` (a wall plane)."""
+    return min(abs(lo - value), abs(hi - value)) <= depth + 1e-6 and hi - lo <= depth + 1e-6
+
+
+def _wall_sides(obj, rect, depth: float) -> list[int]:
+    """Sides (0 -z, 1 +x, 2 +z, 3 -x) of the room rectangle whose wall the flat object hangs on."""
+    (x0, z0), (x1, z1) = rect
+    lo, hi = obj.bbox_min, obj.bbox_max
+    return [side for side, (a, b, v) in enumerate(((lo[2], hi[2], z0), (lo[0], hi[0], x1), (lo[2], hi[2], z1),
+                                                     (lo[0], hi[0], x0))) if _touches(a, b, v, depth)]
+
+
+def test_wall_decor_hangs_on_walls_and_windows_on_outside_walls(houses):
+    depth = WALL_THICKNESS + WALL_DECOR_DEPTH
+    for seed, house in houses.items():
+        outline_lo, outline_hi = house.bounds[0][[0, 2]], house.bounds[1][[0, 2]]
+        for obj in house.objects:
+            if obj.category not in ("painting", "mirror", "window"):
+                continue
+            room = house.room(obj.room_id)
+            rect = (room.polygon.min(axis=0), room.polygon.max(axis=0))
+            sides = _wall_sides(obj, rect, depth)
+            assert sides, (seed, obj.id, obj.category)
+            assert 0.9 - 1e-6 <= obj.bbox_min[1] and obj.bbox_max[1] <= 2.1, (seed, obj.id)
+            if obj.category == "window":
+                wall = [rect[0][1], rect[1][0], rect[1][1], rect[0][0]][sides[0]]
+                outline = [outline_lo[1], outline_hi[0], outline_hi[1], outline_lo[0]][sides[0]]
+                assert abs(wall - outline) < 1e-6, (seed, obj.id)  # an outside wall
+            assert room.type != "porch"
+
+
+def test_a_porch_has_railings_instead_of_outside_walls(houses):
+    porches = [(seed, h, r) for seed, h in houses.items() for r in h.rooms if r.type == "porch"]
+    assert porches
+    for seed, house, room in porches:
+        railings = [o for o in house.objects_in(room.id) if o.category == "railing"]
+        assert len(railings) == 2, seed  # a porch fills a corner: two outside sides
+        for railing in railings:
+            assert railing.bbox_max[1] == pytest.approx(RAILING_HEIGHT)
+        # nothing of the mesh above the railings stands on the porch's outside edges
+        lo, hi = room.polygon.min(axis=0), room.polygon.max(axis=0)
+        outside = [i for i, on in enumerate((abs(lo[1] - house.bounds[0][2]) < 1e-6, abs(hi[0] - house.bounds[1][0]) < 1e-6,
+                                             abs(hi[1] - house.bounds[1][2]) < 1e-6, abs(lo[0] - house.bounds[0][0]) < 1e-6)) if on]
+        tris = house.mesh.triangles
+        high = tris[:, :, 1].min(axis=1) > RAILING_HEIGHT + 1e-3
+        centre = tris[high].mean(axis=1)
+        for side in outside:
+            axis, value = (2, lo[1]) if side == 0 else (0, hi[0]) if side == 1 else (2, hi[1]) if side == 2 else (0, lo[0])
+            other = 0 if axis == 2 else 2
+            span = (lo[0], hi[0]) if axis == 2 else (lo[1], hi[1])
+            on_edge = (np.abs(centre[:, axis] - value) < WALL_THICKNESS + 1e-3) \
+                & (centre[:, other] > span[0] + 0.2) & (centre[:, other] < span[1] - 0.2)
+            assert not on_edge.any(), (seed, side)
+
+
+def test_hallways_have_several_doors(houses):
+    doors = [sum(r.id in d.room_ids for d in h.doors) for h in houses.values() for r in h.rooms if r.type == "hallway"]
+    assert doors and np.mean(doors) >= 3 and max(doors) >= 5

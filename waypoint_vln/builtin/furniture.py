@@ -267,9 +267,116 @@ def model_rug(rng, room: Rect) -> Model:
     return [("rug", word, [box(-w / 2, w / 2, 0.0, 0.012, -d / 2, d / 2, PALETTE[word])])], w, d
 
 
+def model_fireplace(rng) -> Model:
+    word = _pick(rng, ("red", "gray", "white", "brown"))
+    rgb, black, w, d = PALETTE[word], PALETTE["black"], 1.4, 0.45
+    parts = [box(-w / 2, w / 2, 0, 1.1, -d / 2 + 0.1, d / 2, rgb),
+             box(-w / 2 - 0.05, w / 2 + 0.05, 1.1, 1.16, -d / 2, d / 2, shade(rgb, 0.8)),   # mantel
+             box(-0.4, 0.4, 0.05, 0.7, -d / 2 + 0.08, -d / 2 + 0.1, black),              # firebox
+             box(-w / 2, w / 2, 0, 0.05, -d / 2, d / 2, shade(rgb, 0.7))]                  # hearth
+    return [("fireplace", word, parts)], w, d
+
+
+def model_bench(rng) -> Model:
+    word = _pick(rng, ("wooden", "brown", "black", "white"))
+    w, d = float(rng.choice([1.0, 1.2, 1.4])), 0.4
+    return [("bench", word, _table_parts(w, d, 0.45, PALETTE[word]))], w, d
+
+
+def model_treadmill(rng) -> Model:
+    word = _pick(rng, ("black", "gray", "silver"))
+    rgb, dark, w, d = PALETTE[word], PALETTE["black"], 0.8, 1.8
+    parts = [box(-w / 2, w / 2, 0, 0.2, -d / 2, d / 2, rgb), box(-w / 2 + 0.08, w / 2 - 0.08, 0.2, 0.22, -d / 2 + 0.1, d / 2 - 0.3, dark),
+             box(-w / 2, -w / 2 + 0.05, 0.2, 1.3, d / 2 - 0.3, d / 2 - 0.22, rgb),
+             box(w / 2 - 0.05, w / 2, 0.2, 1.3, d / 2 - 0.3, d / 2 - 0.22, rgb),
+             box(-w / 2, w / 2, 1.2, 1.35, d / 2 - 0.35, d / 2 - 0.1, dark)]               # console
+    return [("treadmill", word, parts)], w, d
+
+
+def model_bar_set(rng) -> Model:
+    """A counter (back to the wall) with two or three stools in front of it: counter + stools."""
+    word = _pick(rng, ("wooden", "brown", "black", "white"))
+    stool_word = _pick(rng, ("black", "silver", "red", "wooden"))
+    n = int(rng.integers(2, 4))
+    w, d = 0.6 * n + 0.4, 0.6
+    reach = 0.45
+    depth = d + reach
+    counter = _cabinet_parts(w, d, 1.0, PALETTE[word], 2) + [box(-w / 2, w / 2, 1.0, 1.05, -d / 2 - 0.05, d / 2, PALETTE["gray"])]
+    pieces = [("counter", word, [place_part(q, 0, np.array([0.0, 0.0, depth / 2 - d / 2])) for q in counter])]
+    stool_rgb = PALETTE[stool_word]
+    for k in range(n):
+        x = -w / 2 + 0.5 + 0.6 * k
+        parts = [cyl(x, -depth / 2 + 0.2, 0, 0.72, 0.04, stool_rgb), cyl(x, -depth / 2 + 0.2, 0.72, 0.78, 0.18, stool_rgb)]
+        pieces.append(("stool", stool_word, parts))
+    return pieces, w, depth
+
+
+def model_car(rng) -> Model:
+    word = _pick(rng, ("red", "blue", "black", "white", "silver", "gray"))
+    rgb, black, w, d = PALETTE[word], PALETTE["black"], 1.7, 3.9
+    parts = [box(-w / 2, w / 2, 0.3, 0.9, -d / 2, d / 2, rgb),
+             box(-w / 2 + 0.1, w / 2 - 0.1, 0.9, 1.45, -d / 2 + 1.1, d / 2 - 0.9, shade(rgb, 0.85))]
+    parts += [cyl(x, z, 0.0, 0.6, 0.3, black) for x in (-w / 2 + 0.3, w / 2 - 0.3) for z in (-d / 2 + 0.8, d / 2 - 0.8)]
+    return [("car", word, parts)], w, d
+
+
+def model_workbench(rng) -> Model:
+    word = _pick(rng, ("wooden", "brown", "gray"))
+    w, d = 1.6, 0.7
+    parts = _table_parts(w, d, 0.9, PALETTE[word]) + [box(-w / 2, w / 2, 0.2, 0.24, -d / 2 + 0.05, d / 2 - 0.05, PALETTE[word])]
+    return [("workbench", word, parts)], w, d
+
+
+# -- wall decor: flat models hung on a wall (back at +z, against it); `Hanging` = (pieces, w, d,
+# bottom and top height in metres) and the room-shell code decides on which walls they go.
+
+WALL_DECOR_DEPTH = 0.05  # metres a painting, mirror or window stands out from its wall
+
+
+def model_painting(rng) -> Model:
+    frame_word = _pick(rng, ("black", "wooden", "white", "brown"))
+    canvas = PALETTE[_pick(rng, ("blue", "red", "green", "yellow", "orange", "purple", "beige"))]
+    w, h, y0, d = float(rng.choice([0.6, 0.8, 1.0, 1.2])), float(rng.choice([0.5, 0.7, 0.9])), 1.2, WALL_DECOR_DEPTH
+    parts = [box(-w / 2, w / 2, y0, y0 + h, d / 2 - 0.03, d / 2, PALETTE[frame_word]),
+             box(-w / 2 + 0.05, w / 2 - 0.05, y0 + 0.05, y0 + h - 0.05, -d / 2, d / 2 - 0.03, canvas)]
+    return [("painting", frame_word, parts)], w, d
+
+
+def model_mirror(rng) -> Model:
+    frame_word = _pick(rng, ("black", "wooden", "white", "silver"))
+    w, y0, y1, d = float(rng.choice([0.5, 0.7, 0.9])), 0.95, 1.85, WALL_DECOR_DEPTH
+    parts = [box(-w / 2, w / 2, y0, y1, d / 2 - 0.02, d / 2, PALETTE[frame_word]),
+             box(-w / 2 + 0.04, w / 2 - 0.04, y0 + 0.04, y1 - 0.04, -d / 2, d / 2 - 0.02, (214, 224, 232))]
+    return [("mirror", frame_word, parts)], w, d
+
+
+def model_window(rng) -> Model:
+    frame_word = _pick(rng, ("white", "white", "black", "wooden"))
+    frame = PALETTE[frame_word]
+    w, y0, y1, d = float(rng.choice([0.9, 1.2, 1.5])), 0.9, 2.0, WALL_DECOR_DEPTH
+    parts = [box(-w / 2, w / 2, y0, y1, d / 2 - 0.02, d / 2, (170, 205, 235)),                 # glass
+             box(-w / 2, w / 2, y0, y0 + 0.06, -d / 2, d / 2, frame), box(-w / 2, w / 2, y1 - 0.06, y1, -d / 2, d / 2, frame),
+             box(-w / 2, -w / 2 + 0.06, y0, y1, -d / 2, d / 2, frame), box(w / 2 - 0.06, w / 2, y0, y1, -d / 2, d / 2, frame),
+             box(-0.03, 0.03, y0, y1, -d / 2, d / 2, frame)]
+    return [("window", frame_word, parts)], w, d
+
+
+RAILING_HEIGHT = 1.0  # metres
+RAILING_WORDS = ("white", "wooden", "black")
+
+
+def railing_parts(length: float, rgb) -> list[Part]:
+    """A railing along local x from -length/2 to length/2 (posts every ~1.2 m, a top rail, a mid rail)."""
+    posts = max(2, int(round(length / 1.2)) + 1)
+    parts = [box(x - 0.03, x + 0.03, 0, RAILING_HEIGHT, -0.03, 0.03, rgb) for x in np.linspace(-length / 2 + 0.03, length / 2 - 0.03, posts)]
+    parts += [box(-length / 2, length / 2, y, y + 0.05, -0.03, 0.03, rgb) for y in (RAILING_HEIGHT - 0.05, 0.45)]
+    return parts
+
+
 # Room type -> [(model, placement, probability)], placed in this order. Placement: "wall" (back
 # against a wall), "corner" (against a wall at one end), "center" (free standing), "floor" (flat,
-# never blocks the way; drawn first).
+# never blocks the way; drawn first), "hang" (on a free stretch of wall above the floor, placed
+# after the furniture; never blocks the way) and "window" (hung on an outside wall).
 MODELS: dict[str, Callable] = {
     "bed": model_bed, "couch": model_couch, "armchair": model_armchair,
     "coffee table": model_coffee_table, "dining set": model_dining_set, "desk set": model_desk_set,
@@ -277,6 +384,9 @@ MODELS: dict[str, Callable] = {
     "shelves": model_shelves, "tv set": model_tv_set, "toilet": model_toilet, "sink": model_sink,
     "bathtub": model_bathtub, "fridge": model_fridge, "stove": model_stove, "counter": model_counter,
     "washer": model_washer, "dryer": model_dryer, "plant": model_plant, "lamp": model_lamp,
+    "fireplace": model_fireplace, "bench": model_bench, "treadmill": model_treadmill, "bar set": model_bar_set,
+    "car": model_car, "workbench": model_workbench, "painting": model_painting, "mirror": model_mirror,
+    "window": model_window,
 }
 # A smaller model tried when a required one finds no valid spot (same categories).
 FALLBACK_MODELS = {"dining set": "small dining set"}
@@ -284,22 +394,51 @@ MODELS["small dining set"] = lambda rng: model_dining_set(rng, compact=True)
 FURNISHING: dict[str, list[tuple[str, str, float]]] = {
     "bedroom": [("rug", "floor", 0.5), ("bed", "wall", 1.0), ("nightstand", "wall", 0.8),
                 ("dresser", "wall", 0.7), ("lamp", "corner", 0.6), ("plant", "corner", 0.4),
-                ("desk set", "wall", 0.3), ("shelves", "wall", 0.3)],
+                ("desk set", "wall", 0.3), ("shelves", "wall", 0.3),
+                ("window", "window", 0.8), ("painting", "hang", 0.6), ("mirror", "hang", 0.3)],
     "bathroom": [("rug", "floor", 0.4), ("toilet", "wall", 1.0), ("sink", "wall", 1.0),
-                 ("bathtub", "corner", 0.85), ("plant", "corner", 0.3)],
+                 ("bathtub", "corner", 0.85), ("plant", "corner", 0.3),
+                 ("mirror", "hang", 0.8), ("window", "window", 0.4)],
     "kitchen": [("fridge", "corner", 1.0), ("stove", "wall", 1.0), ("counter", "wall", 1.0),
-                ("sink", "wall", 0.8), ("dining set", "center", 0.5), ("plant", "corner", 0.3)],
+                ("sink", "wall", 0.8), ("dining set", "center", 0.5), ("plant", "corner", 0.3),
+                ("window", "window", 0.7), ("painting", "hang", 0.2)],
     "living room": [("rug", "floor", 0.7), ("couch", "wall", 1.0), ("tv set", "wall", 1.0),
-                    ("coffee table", "center", 0.8), ("armchair", "wall", 0.6),
-                    ("lamp", "corner", 0.6), ("plant", "corner", 0.7), ("shelves", "wall", 0.5)],
+                    ("fireplace", "wall", 0.4), ("coffee table", "center", 0.8), ("armchair", "wall", 0.6),
+                    ("lamp", "corner", 0.6), ("plant", "corner", 0.7), ("shelves", "wall", 0.5),
+                    ("window", "window", 0.9), ("painting", "hang", 0.8), ("painting", "hang", 0.4)],
     "dining room": [("rug", "floor", 0.3), ("dining set", "center", 1.0), ("cabinet", "wall", 0.6),
-                    ("plant", "corner", 0.6), ("lamp", "corner", 0.4), ("shelves", "wall", 0.3)],
+                    ("plant", "corner", 0.6), ("lamp", "corner", 0.4), ("shelves", "wall", 0.3),
+                    ("window", "window", 0.7), ("painting", "hang", 0.7), ("mirror", "hang", 0.2)],
     "office": [("rug", "floor", 0.3), ("desk set", "wall", 1.0), ("shelves", "wall", 0.9),
-               ("lamp", "corner", 0.6), ("plant", "corner", 0.6), ("armchair", "wall", 0.3)],
+               ("lamp", "corner", 0.6), ("plant", "corner", 0.6), ("armchair", "wall", 0.3),
+               ("window", "window", 0.7), ("painting", "hang", 0.4)],
     "hallway": [("rug", "floor", 0.5), ("plant", "corner", 0.7), ("lamp", "corner", 0.4),
-                ("plant", "corner", 0.3)],
+                ("plant", "corner", 0.3), ("bench", "wall", 0.2),
+                ("painting", "hang", 0.7), ("painting", "hang", 0.4), ("mirror", "hang", 0.3)],
     "laundry room": [("washer", "wall", 1.0), ("dryer", "wall", 1.0), ("shelves", "wall", 0.6),
-                     ("sink", "wall", 0.4), ("plant", "corner", 0.2)],
+                     ("sink", "wall", 0.4), ("plant", "corner", 0.2), ("window", "window", 0.4)],
+    "closet": [("rug", "floor", 0.2), ("shelves", "wall", 1.0), ("cabinet", "wall", 0.6),
+               ("dresser", "wall", 0.3), ("mirror", "hang", 0.4)],
+    "entryway": [("rug", "floor", 0.6), ("bench", "wall", 1.0), ("plant", "corner", 0.6),
+                 ("cabinet", "wall", 0.3), ("lamp", "corner", 0.3),
+                 ("mirror", "hang", 0.5), ("painting", "hang", 0.7), ("window", "window", 0.5)],
+    "tv room": [("rug", "floor", 0.6), ("couch", "wall", 1.0), ("tv set", "wall", 1.0),
+                ("armchair", "wall", 0.5), ("coffee table", "center", 0.5), ("plant", "corner", 0.4),
+                ("lamp", "corner", 0.4), ("painting", "hang", 0.5), ("window", "window", 0.5)],
+    "library": [("rug", "floor", 0.5), ("shelves", "wall", 1.0), ("shelves", "wall", 0.9),
+                ("shelves", "wall", 0.6), ("armchair", "wall", 0.7), ("fireplace", "wall", 0.3),
+                ("desk set", "wall", 0.4), ("lamp", "corner", 0.5),
+                ("painting", "hang", 0.5), ("window", "window", 0.6)],
+    "gym": [("rug", "floor", 0.5), ("treadmill", "wall", 1.0), ("bench", "wall", 0.7),
+            ("plant", "corner", 0.3), ("mirror", "hang", 0.8), ("mirror", "hang", 0.4), ("window", "window", 0.5)],
+    "bar": [("rug", "floor", 0.3), ("bar set", "wall", 1.0), ("shelves", "wall", 0.6), ("fridge", "corner", 0.4),
+            ("plant", "corner", 0.3), ("painting", "hang", 0.5), ("mirror", "hang", 0.3)],
+    "garage": [("car", "wall", 0.9), ("shelves", "wall", 1.0), ("workbench", "wall", 0.7),
+               ("cabinet", "wall", 0.5), ("window", "window", 0.3)],
+    "porch": [("bench", "wall", 0.7), ("plant", "corner", 0.8), ("armchair", "wall", 0.4),
+              ("plant", "corner", 0.4)],
+    "toilet": [("toilet", "wall", 1.0), ("sink", "wall", 1.0), ("plant", "corner", 0.2),
+               ("mirror", "hang", 0.6)],
 }
 
 

@@ -1,13 +1,16 @@
 """Procedural houses: `generate_house(seed) -> Scene`, fully determined by the seed.
 
 One storey at floor height 0. A rectangular footprint (8-20 m per side) is split by recursive
-binary space partition into 4-10 rooms, optionally with a hallway strip across the house; room
-types get floor and wall colours of their own; doorways (0.8-1.2 m wide, 2.1 m high) follow a
-spanning tree of the room adjacency graph plus a few extra doors; each room gets the furniture
-its type suggests, built from boxes, cylinders and spheres and coloured from a palette of R2R
-colour words. Furniture placement keeps every doorway reachable from every other for an agent of
-radius 0.1 m (checked on a 10 cm occupancy grid per room). Walls are 2.5 m high; there is no
-ceiling geometry (`Scene.ceiling_height` = 2.5 m is drawn by the renderer only).
+binary space partition into 4-10 rooms, optionally with a hallway strip across the house; a corner
+room may become a porch (railings instead of outside walls, so the walled house is L-shaped); room
+types get floor and wall materials of their own (one of a few per type, and a per-room brightness,
+so rooms of one type differ); doorways (0.8-1.2 m wide, 2.1 m high) follow a spanning tree of the
+room adjacency graph plus extra doors (most between a hallway and its neighbours, so hallways have
+several); each room gets the furniture its type suggests, built from boxes, cylinders and spheres
+and coloured from a palette of R2R colour words, then paintings and mirrors on free stretches of
+wall and windows on outside walls. Furniture placement keeps every doorway reachable from every
+other for an agent of radius 0.1 m (checked on a 10 cm occupancy grid per room). Walls are 2.5 m
+high; there is no ceiling geometry (`Scene.ceiling_height` = 2.5 m is drawn by the renderer only).
 """
 
 from __future__ import annotations
@@ -17,8 +20,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
-from waypoint_vln.builtin.furniture import FALLBACK_MODELS, FURNISHING, MODELS, model_rug
+from waypoint_vln.builtin.furniture import (
+    FALLBACK_MODELS,
+    FURNISHING,
+    MODELS,
+    RAILING_WORDS,
+    model_rug,
+    railing_parts,
+)
 from waypoint_vln.builtin.primitives import MeshBuilder, Rect, box, part_bounds, place_part
+from waypoint_vln.sim.colors import PALETTE
 from waypoint_vln.sim.scene import Door, Room, Scene, SceneObject
 
 WALL_HEIGHT = 2.5  # metres
@@ -33,24 +44,45 @@ AGENT_CLEARANCE = 0.15  # metres: agent radius 0.1 m plus a walkable-grid cell o
 GRID_CELL = 0.1  # metres, the per-room occupancy grid of the placement check
 ITEM_GAP = 0.35  # metres kept free between pieces of furniture
 DOOR_ZONE_DEPTH = 0.9  # metres in front of a doorway kept free of furniture
+DECOR_GAP = 0.2  # metres kept free between two paintings, mirrors or windows
+PORCH_PROBABILITY = 0.3  # chance that a house of >= 6 rooms turns a corner room (not core) into a porch
+HALLWAY_EXTRA_DOOR = 0.6  # chance of an extra door between a hallway and a neighbour it already reaches
+EXTRA_DOOR = 0.25  # the same between two other rooms (never small private ones)
+BRIGHTNESS_RANGE = (0.88, 1.12)  # per-room factor on floor and wall colours (the room's lighting)
 
-# Room type -> (floor RGB, floor pattern, wall RGB); every pair is distinct so the type shows.
-ROOM_MATERIALS: dict[str, tuple[tuple[int, int, int], str, tuple[int, int, int]]] = {
-    "bedroom": ((196, 178, 150), "carpet", (168, 188, 214)),
-    "bathroom": ((222, 224, 226), "tiles", (158, 208, 204)),
-    "kitchen": ((150, 150, 154), "tiles", (234, 222, 160)),
-    "living room": ((166, 116, 70), "planks", (230, 214, 188)),
-    "dining room": ((112, 72, 42), "planks", (208, 160, 150)),
-    "office": ((108, 114, 126), "carpet", (184, 208, 174)),
-    "hallway": ((196, 162, 112), "planks", (238, 238, 236)),
-    "laundry room": ((140, 160, 182), "tiles", (200, 186, 216)),
+Material = tuple[tuple[int, int, int], str, tuple[int, int, int]]
+"""(floor RGB, floor pattern: carpet / tiles / planks, wall RGB)."""
+ROOM_MATERIALS: dict[str, tuple[Material, ...]] = {
+    "bedroom": (((196, 178, 150), "carpet", (168, 188, 214)), ((170, 150, 130), "carpet", (226, 206, 214)),
+                ((150, 104, 66), "planks", (214, 222, 196))),
+    "bathroom": (((222, 224, 226), "tiles", (158, 208, 204)), ((200, 206, 214), "tiles", (236, 236, 230))),
+    "kitchen": (((150, 150, 154), "tiles", (234, 222, 160)), ((204, 196, 180), "tiles", (220, 232, 226)),
+                ((140, 100, 64), "planks", (238, 232, 214))),
+    "living room": (((166, 116, 70), "planks", (230, 214, 188)), ((128, 96, 70), "planks", (196, 210, 226)),
+                    ((178, 168, 150), "carpet", (224, 200, 170))),
+    "dining room": (((112, 72, 42), "planks", (208, 160, 150)), ((150, 112, 80), "planks", (226, 222, 196))),
+    "office": (((108, 114, 126), "carpet", (184, 208, 174)), ((130, 110, 96), "planks", (206, 206, 214))),
+    "hallway": (((196, 162, 112), "planks", (238, 238, 236)), ((176, 176, 170), "tiles", (224, 214, 196))),
+    "laundry room": (((140, 160, 182), "tiles", (200, 186, 216)), ((180, 180, 176), "tiles", (214, 226, 236))),
+    "closet": (((184, 160, 128), "carpet", (226, 218, 200)), ((146, 110, 76), "planks", (236, 236, 232))),
+    "entryway": (((120, 120, 124), "tiles", (214, 196, 170)), ((160, 120, 80), "planks", (186, 200, 214))),
+    "tv room": (((120, 110, 130), "carpet", (200, 190, 170)), ((140, 96, 60), "planks", (180, 196, 186))),
+    "library": (((100, 70, 46), "planks", (170, 150, 120)), ((128, 60, 56), "carpet", (214, 200, 170))),
+    "gym": (((70, 74, 80), "tiles", (214, 220, 228)), ((96, 110, 96), "carpet", (236, 232, 220))),
+    "bar": (((90, 60, 40), "planks", (150, 110, 96)), ((60, 60, 64), "tiles", (196, 170, 140))),
+    "garage": (((150, 150, 146), "tiles", (190, 190, 186)), ((128, 124, 116), "tiles", (210, 204, 190))),
+    "porch": (((168, 132, 92), "planks", (210, 200, 180)), ((140, 140, 136), "tiles", (210, 200, 180))),
+    "toilet": (((216, 220, 222), "tiles", (190, 214, 200)), ((190, 196, 204), "tiles", (230, 222, 206))),
 }
+"""Room type -> its materials (one is drawn per room); the types differ in every material."""
 ROOM_TYPES = tuple(ROOM_MATERIALS)
-_SIZE_RANK = {"living room": 6, "dining room": 5, "bedroom": 4, "kitchen": 4, "office": 3,
-              "laundry room": 1, "bathroom": 1}
+_SIZE_RANK = {"living room": 6, "dining room": 5, "garage": 6, "bedroom": 4, "kitchen": 4, "library": 4,
+              "tv room": 4, "gym": 4, "office": 3, "bar": 3, "entryway": 2, "laundry room": 1, "bathroom": 1,
+              "closet": 0, "toilet": 0}
 _CORE_TYPES = ("living room", "kitchen", "bedroom", "bathroom")
-_EXTRA_TYPES = ("bedroom", "dining room", "office", "bathroom", "laundry room", "bedroom")
-_SMALL_PRIVATE = ("bathroom", "laundry room")
+_EXTRA_TYPES = ("bedroom", "dining room", "office", "bathroom", "laundry room", "bedroom", "closet",
+                "entryway", "tv room", "library", "gym", "bar", "garage", "toilet")
+_SMALL_PRIVATE = ("bathroom", "laundry room", "closet", "toilet", "porch")
 
 
 # -- layout -------------------------------------------------------------------------------------
@@ -70,8 +102,13 @@ class _RoomPlan:
     id: int
     rect: Rect
     type: str = ""
+    exterior: tuple[int, ...] = ()
+    """Sides (0 -z, 1 +x, 2 +z, 3 -x) on the outline of the house."""
     openings: list[_Opening] = field(default_factory=list)
     blockers: list[Rect] = field(default_factory=list)
+    """Footprints of the furniture standing on the floor."""
+    decor: list[Rect] = field(default_factory=list)
+    """Footprints of what hangs on the walls (paintings, mirrors, windows)."""
 
 
 def _split_footprint(rng: np.random.Generator) -> tuple[list[Rect], set[int]]:
@@ -125,7 +162,29 @@ def _assign_types(rects: list[Rect], hallways: set[int], rng: np.random.Generato
     types = ["hallway"] * len(rects)
     for i, t in zip(by_area, wanted, strict=True):
         types[i] = str(t)
+    if len(rects) >= 6 and rng.random() < PORCH_PROBABILITY:
+        outline = _outline(rects)
+        corners = [i for i in others if types[i] not in _CORE_TYPES and _is_corner(exterior_sides(rects[i], outline))]
+        if corners:
+            types[corners[int(rng.integers(len(corners)))]] = "porch"
     return types
+
+
+def _outline(rects: list[Rect]) -> Rect:
+    return Rect(min(r.x0 for r in rects), min(r.z0 for r in rects), max(r.x1 for r in rects), max(r.z1 for r in rects))
+
+
+def _is_corner(sides: tuple[int, ...]) -> bool:
+    """Whether two of these sides of a room meet (so the room fills a corner of the house)."""
+    return any((side + 1) % 4 in sides for side in sides)
+
+
+def exterior_sides(rect: Rect, outline: Rect) -> tuple[int, ...]:
+    """Sides (0 -z, 1 +x, 2 +z, 3 -x) of `rect` that lie on the house's rectangular `outline`."""
+    eps = 1e-6
+    on = (abs(rect.z0 - outline.z0) < eps, abs(rect.x1 - outline.x1) < eps,
+          abs(rect.z1 - outline.z1) < eps, abs(rect.x0 - outline.x0) < eps)
+    return tuple(side for side in range(4) if on[side])
 
 
 def _shared_edge(a: Rect, b: Rect) -> tuple[int, float, float] | None:
@@ -148,8 +207,8 @@ def _find(parent: list[int], i: int) -> int:
 
 
 def _place_doors(plans: list[_RoomPlan], rng: np.random.Generator) -> list[Door]:
-    """Spanning tree of the adjacency graph (bathrooms and laundry rooms tend to be leaves,
-    hallways hubs) plus a few extra doors between larger rooms."""
+    """Spanning tree of the adjacency graph (small private rooms and porches tend to be leaves,
+    hallways hubs) plus extra doors between larger rooms, most of them from hallways."""
     min_overlap = DOOR_WIDTH_RANGE[0] + 0.3
     edges = []
     for i, a in enumerate(plans):
@@ -169,9 +228,10 @@ def _place_doors(plans: list[_RoomPlan], rng: np.random.Generator) -> list[Door]
         if ri != rj:
             parent[ri] = rj
             chosen.append((i, j, shared))
-        elif (shared[2] - shared[1] >= 1.6 and rng.random() < 0.25
-              and not {plans[i].type, plans[j].type} & set(_SMALL_PRIVATE)):
-            chosen.append((i, j, shared))
+        elif shared[2] - shared[1] >= 1.6 and not {plans[i].type, plans[j].type} & set(_SMALL_PRIVATE):
+            hallway = "hallway" in (plans[i].type, plans[j].type)
+            if rng.random() < (HALLWAY_EXTRA_DOOR if hallway else EXTRA_DOOR):
+                chosen.append((i, j, shared))
     if len({_find(parent, i) for i in range(len(plans))}) != 1:
         raise RuntimeError("procgen: room adjacency graph is disconnected (a layout bug)")
     doors = []
@@ -191,12 +251,31 @@ def _place_doors(plans: list[_RoomPlan], rng: np.random.Generator) -> list[Door]
     return doors
 
 
-def _build_room_shell(builder: MeshBuilder, plan: _RoomPlan, jitter: np.ndarray) -> None:
-    floor_rgb, pattern, wall_rgb = ROOM_MATERIALS[plan.type]
-    builder.add_floor(plan.rect, np.clip(np.asarray(floor_rgb) + jitter, 0, 255), pattern)
-    wall = tuple(np.clip(np.asarray(wall_rgb) + jitter, 0, 255).astype(int))
+def _build_room_shell(builder: MeshBuilder, plan: _RoomPlan, objects: list[SceneObject],
+                      rng: np.random.Generator) -> None:
+    """Floor and walls of a room in one of its type's materials, lit by a brightness factor of its
+    own; a porch gets railings (objects) instead of its outside walls."""
+    materials = ROOM_MATERIALS[plan.type]
+    floor_rgb, pattern, wall_rgb = materials[int(rng.integers(len(materials)))]
+    brightness = float(rng.uniform(*BRIGHTNESS_RANGE))
+    jitter = rng.integers(-8, 9, size=3)
+
+    def lit(rgb) -> np.ndarray:
+        return np.clip(np.asarray(rgb) * brightness + jitter, 0, 255)
+
+    builder.add_floor(plan.rect, lit(floor_rgb), pattern)
+    wall = tuple(lit(wall_rgb).astype(int))
     r, t = plan.rect, WALL_THICKNESS
+    railed = plan.exterior if plan.type == "porch" else ()
+    railing_word = RAILING_WORDS[int(rng.integers(len(RAILING_WORDS)))] if railed else ""
     for side in range(4):
+        if side in railed:
+            length = r.width if side in (0, 2) else r.depth
+            cx, cz = {0: ((r.x0 + r.x1) / 2, r.z0 + t / 2), 2: ((r.x0 + r.x1) / 2, r.z1 - t / 2),
+                      1: (r.x1 - t / 2, (r.z0 + r.z1) / 2), 3: (r.x0 + t / 2, (r.z0 + r.z1) / 2)}[side]
+            railing = [("railing", railing_word, railing_parts(length, PALETTE[railing_word]))]
+            _add_model(builder, objects, plan, railing, side % 2, np.array([cx, 0.0, cz]))
+            continue
         along_x = side in (0, 2)
         a, b = (r.x0, r.x1) if along_x else (r.z0, r.z1)
         cuts = sorted((o.lo, o.hi) for o in plan.openings if o.side == side)
@@ -269,8 +348,10 @@ def _door_zone(room: Rect, o: _Opening, depth: float, widen: float) -> Rect:
 _TURNS_TO_SIDE = {0: 2, 1: 1, 2: 0, 3: 3}
 
 
-def _candidate(rng, inner: Rect, placement: str, w: float, d: float) -> tuple[int, float, float] | None:
-    """(quarter turns, centre x, centre z) of a random placement, or None if it cannot fit."""
+def _candidate(rng, inner: Rect, placement: str, w: float, d: float,
+               sides: tuple[int, ...] = (0, 1, 2, 3)) -> tuple[int, float, float] | None:
+    """(quarter turns, centre x, centre z) of a random placement, or None if it cannot fit; a
+    model against a wall goes against one of `sides`."""
     if placement in ("center", "floor"):
         turns = int(rng.integers(2)) if placement == "center" else 0
         fw, fd = (d, w) if turns % 2 else (w, d)
@@ -282,7 +363,7 @@ def _candidate(rng, inner: Rect, placement: str, w: float, d: float) -> tuple[in
         cx = float(np.clip(cx, inner.x0 + fw / 2, inner.x1 - fw / 2))
         cz = float(np.clip(cz, inner.z0 + fd / 2, inner.z1 - fd / 2))
         return turns, cx, cz
-    side = int(rng.integers(4))
+    side = sides[int(rng.integers(len(sides)))]
     turns = _TURNS_TO_SIDE[side]
     fw, fd = (d, w) if turns % 2 else (w, d)
     along_lo, along_hi, half = ((inner.x0, inner.x1, fw / 2) if side in (0, 2)
@@ -320,17 +401,27 @@ def _place_model(plan: _RoomPlan, name: str, placement: str, attempts: int, occu
                  builder: MeshBuilder, objects: list[SceneObject], rng: np.random.Generator) -> bool:
     """Try `attempts` random spots for model `name`; add it (mesh + objects) at the first valid
     one. Returns whether it was placed."""
-    inner = plan.rect.shrink(WALL_THICKNESS + 0.02)
+    hung = placement in ("hang", "window")
+    sides = plan.exterior if placement == "window" else (0, 1, 2, 3)
+    if (hung and plan.type == "porch") or not sides:
+        return False  # nothing hangs on a porch's railings; a window needs an outside wall
+    inner = plan.rect.shrink(WALL_THICKNESS + (0.0 if hung else 0.02))
     pieces, w, d = model_rug(rng, inner) if name == "rug" else MODELS[name](rng)
     door_zones = [_door_zone(plan.rect, o, DOOR_ZONE_DEPTH, 0.15) for o in plan.openings]
     for _ in range(attempts):
-        spot = _candidate(rng, inner, placement, w, d)
+        spot = _candidate(rng, inner, "wall" if hung else placement, w, d, sides)
         if spot is None:
             return False
         turns, cx, cz = spot
         fw, fd = (d, w) if turns % 2 else (w, d)
         foot = Rect(cx - fw / 2, cz - fd / 2, cx + fw / 2, cz + fd / 2)
-        if placement != "floor":
+        if hung:
+            if any(foot.intersects(z) for z in door_zones) or any(foot.intersects(b) for b in plan.blockers):
+                continue
+            if any(foot.shrink(-DECOR_GAP).intersects(b) for b in plan.decor):
+                continue
+            plan.decor.append(foot)
+        elif placement != "floor":
             if any(foot.intersects(z) for z in door_zones):
                 continue
             if any(foot.shrink(-ITEM_GAP).intersects(b) for b in plan.blockers):
@@ -338,17 +429,23 @@ def _place_model(plan: _RoomPlan, name: str, placement: str, attempts: int, occu
             if not occupancy.allows([*plan.blockers, foot]):
                 continue
             plan.blockers.append(foot)
-        offset = np.array([cx, 0.0, cz])
-        for category, color, parts in pieces:
-            placed = [place_part(p, turns, offset) for p in parts]
-            for p in placed:
-                builder.add_part(p)
-            lows, highs = zip(*(part_bounds(p) for p in placed), strict=True)
-            objects.append(SceneObject(id=len(objects), category=category, color=color,
-                                       room_id=plan.id, bbox_min=np.min(lows, axis=0),
-                                       bbox_max=np.max(highs, axis=0)))
+        _add_model(builder, objects, plan, pieces, turns, np.array([cx, 0.0, cz]))
         return True
     return False
+
+
+def _add_model(builder: MeshBuilder, objects: list[SceneObject], plan: _RoomPlan, pieces, turns: int,
+               offset: np.ndarray) -> None:
+    """Add a model's pieces, turned by `turns` quarter turns and moved to `offset`, to the mesh
+    and (one object per piece) to the annotations of `plan`'s room."""
+    for category, color, parts in pieces:
+        placed = [place_part(p, turns, offset) for p in parts]
+        for p in placed:
+            builder.add_part(p)
+        lows, highs = zip(*(part_bounds(p) for p in placed), strict=True)
+        objects.append(SceneObject(id=len(objects), category=category, color=color,
+                                   room_id=plan.id, bbox_min=np.min(lows, axis=0),
+                                   bbox_max=np.max(highs, axis=0)))
 
 def generate_house(seed: int) -> Scene:
     """A house fully determined by `seed` (a non-negative int); name `house_<seed>`."""
@@ -357,12 +454,14 @@ def generate_house(seed: int) -> Scene:
     rng = np.random.default_rng(int(seed))
     rects, hallways = _split_footprint(rng)
     types = _assign_types(rects, hallways, rng)
-    plans = [_RoomPlan(id=i, rect=r, type=t) for i, (r, t) in enumerate(zip(rects, types, strict=True))]
+    outline = _outline(rects)
+    plans = [_RoomPlan(id=i, rect=r, type=t, exterior=exterior_sides(r, outline))
+             for i, (r, t) in enumerate(zip(rects, types, strict=True))]
     doors = _place_doors(plans, rng)
     builder = MeshBuilder()
     objects: list[SceneObject] = []
     for plan in plans:
-        _build_room_shell(builder, plan, rng.integers(-8, 9, size=3))
+        _build_room_shell(builder, plan, objects, rng)
     for plan in plans:
         _furnish(plan, builder, objects, rng)
     mesh, colors = builder.build()
