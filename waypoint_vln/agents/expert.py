@@ -69,20 +69,23 @@ def walkable_rays(grid: WalkableGrid, position, headings: np.ndarray, length: fl
     the agent reaches walking straight out: (points float[R, n, 3], reachable bool[R, n]).
 
     Points every `spacing` metres up to `length` (the last one exactly at `length`); a point is
-    reachable when it and every earlier point of its ray pass `grid.steps_are_walkable`.
+    reachable when it and every earlier point of its ray pass `grid.steps_are_walkable`. On a
+    grid of several levels the points' y is the floor the ray walks on (`grid.surface_cells`:
+    up or down stairs); on one level it is the agent's.
     """
     position = np.asarray(position, dtype=np.float64).reshape(3)
     count = max(1, math.ceil(length / spacing))
     distances = np.minimum(np.arange(1, count + 1) * spacing, length)
     # One chain per ray starting at the agent, built per coordinate (a broadcast over a last
-    # axis of 3 is ~5x slower); the flat call's cross-ray transitions only touch each chain's
-    # first element (the agent itself), which is dropped.
+    # axis of 3 is ~5x slower).
     chains = np.empty((len(headings), count + 1, 3))
     chains[:, 0] = position
     chains[:, 1:, 0] = position[0] - np.outer(np.sin(headings), distances)
     chains[:, 1:, 1] = position[1]
     chains[:, 1:, 2] = position[2] - np.outer(np.cos(headings), distances)
-    steps = grid.steps_are_walkable(chains.reshape(-1, 3)).reshape(len(headings), count + 1)[:, 1:]
+    steps = grid.steps_are_walkable(chains)[:, 1:]
+    if grid.levels > 1:
+        chains[..., 1] = grid.floor_y[grid.surface_cells(chains)]
     return chains[:, 1:], np.logical_and.accumulate(steps, axis=1)
 
 

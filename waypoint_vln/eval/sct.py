@@ -16,6 +16,11 @@ Krantz et al. (2021) and written out in docs/metrics.md:
   at the rewired node, so it is accepted only if no child's cost goes up (costs stay exact and
   never increase); costs propagate down the subtree;
 - fixed seed; T(iteration) is recorded so convergence can be shown (`convergence_curves`).
+- several storeys (the paper's multi-floor extension): samples come from every level's cells,
+  a node also holds its floor height, segments follow the floor up and down stairs (and never
+  join storeys through a ceiling), edge lengths are 3-D (along the floor, like the geodesic
+  field), and nearest / near nodes are ranked by a lower bound of the geodesic distance,
+  max(3-D Euclidean, |goal distance difference|), instead of the Euclidean distance in plan.
 
 Times in seconds, distances in metres, headings in radians (habitat convention: forward is
 (-sin h, -cos h) in x-z).
@@ -83,41 +88,59 @@ def turn_degrees(from_heading: np.ndarray, to_heading: np.ndarray) -> np.ndarray
 
 
 class CollisionMap:
-    """Vectorised queries on one `WalkableGrid` in x-z metres: goal distances and straight-segment
-    walkability (`WalkableGrid.segments_are_walkable`, the project's one walkability rule)."""
+    """Vectorised queries on one `WalkableGrid` in x-z metres (and floor heights y on a grid of
+    several levels; ignored on one): goal distances and straight-segment walkability
+    (`WalkableGrid.segments_are_walkable`, the project's one walkability rule)."""
 
     def __init__(self, grid, goal_distance: np.ndarray):
         self.grid = grid
+        self.levels = int(getattr(grid, "levels", 1))
         self.cell = float(grid.cell)
         self.origin = np.asarray(grid.origin, dtype=np.float64)
         self.shape = grid.walkable.shape
         reachable = np.where(grid.walkable, goal_distance, np.inf)
         self.goal_distance = np.pad(reachable.astype(np.float64), 1, constant_values=np.inf)
 
-    def goal_distance_at(self, xz: np.ndarray) -> np.ndarray:
-        """Geodesic metres to the goal at points [..., 2] (inf off the reachable area); cells as
-        `WalkableGrid.world_to_cell` rounds them, points off the grid on the blocked border."""
+    def goal_distance_at(self, xz: np.ndarray, y=None) -> np.ndarray:
+        """Geodesic metres to the goal at points [..., 2] with floor heights `y` [...] (inf off
+        the reachable area); cells as `WalkableGrid.world_to_cell` rounds them, points off the
+        grid on the blocked border."""
         xz = np.asarray(xz, dtype=np.float64)
+        if self.levels > 1:
+            points = np.stack([xz[..., 0], np.broadcast_to(y, xz.shape[:-1]), xz[..., 1]], -1)
+            rows, cols = self.grid.world_to_cell(points)
+            return self.goal_distance[np.clip(rows + 1, 0, self.shape[0] + 1), np.clip(cols + 1, 0, self.shape[1] + 1)]
         cols = np.floor((xz[..., 0] - self.origin[0]) / self.cell + 0.5).astype(np.int64) + 1
         rows = np.floor((xz[..., 1] - self.origin[1]) / self.cell + 0.5).astype(np.int64) + 1
         return self.goal_distance[np.clip(rows, 0, self.shape[0] + 1), np.clip(cols, 0, self.shape[1] + 1)]
 
-    def segments_free(self, starts: np.ndarray, end: np.ndarray) -> np.ndarray:
-        """bool[K]: whether each straight segment starts[k] -> end (x-z points [K, 2], [2]) is
-        walkable (`WalkableGrid.segments_are_walkable`)."""
+    def segments_free(self, starts: np.ndarray, end: np.ndarray, starts_y=0.0, end_y=0.0) -> np.ndarray:
+        """bool[K]: whether each straight segment starts[k] -> end (x-z points [K, 2], [2]; floor
+        heights `starts_y` [K], `end_y`) is walkable (`WalkableGrid.segments_are_walkable`)."""
         starts = np.asarray(starts, dtype=np.float64).reshape(-1, 2)
         end = np.asarray(end, dtype=np.float64)
-        starts_3d = np.stack([starts[:, 0], np.zeros(len(starts)), starts[:, 1]], axis=1)
-        return self.grid.segments_are_walkable(starts_3d, np.array([end[0], 0.0, end[1]]))
+        starts_3d = np.stack([starts[:, 0], np.broadcast_to(starts_y, len(starts)), starts[:, 1]], axis=1)
+        return self.grid.segments_are_walkable(starts_3d, np.array([end[0], float(end_y), end[1]]))
+
+    def height_after(self, start: np.ndarray, start_y: float, end: np.ndarray) -> float:
+        """Floor height (m) reached walking straight from x-z `start` at height `start_y` to
+        `end` (several levels: up or down stairs; `WalkableGrid.surface_cells`)."""
+        count = int(np.ceil(np.linalg.norm(end - start) / (self.cell / 4))) + 1
+        along = start + np.linspace(0.0, 1.0, count)[:, None] * (end - start)
+        chain = np.stack([along[:, 0], np.full(count, float(start_y)), along[:, 1]], 1)
+        rows, cols = self.grid.surface_cells(chain)
+        return float(self.grid.floor_y[rows[-1], cols[-1]]) if rows[-1] >= 0 else float(start_y)
 
 
-def _cheapest_free(collision: CollisionMap, starts: np.ndarray, end: np.ndarray, totals: np.ndarray, first: int = 8) -> int:
-    """Index of the cheapest of `starts` with a free segment to `end` (-1 if none): the `first`
-    cheapest candidates are checked, then (if all are blocked) the rest in one batch."""
+def _cheapest_free(collision: CollisionMap, starts: np.ndarray, end: np.ndarray, totals: np.ndarray,
+                   starts_y: np.ndarray, end_y: float, first: int = 8) -> int:
+    """Index of the cheapest of `starts` (heights `starts_y`) with a free segment to `end` (-1 if
+    none): the `first` cheapest candidates are checked, then (if all are blocked) the rest in
+    one batch."""
     order = np.argsort(totals, kind="stable")
     for block in (order[:first], order[first:]):
         if len(block):
-            free = collision.segments_free(starts[block], end)
+            free = collision.segments_free(starts[block], end, starts_y[block], end_y)
             if free.any():
                 return int(block[np.argmax(free)])
     return -1
@@ -131,42 +154,57 @@ def _rewire(tree: _Tree, model: MotionModel, collision: CollisionMap, near: np.n
     delta = tree.pos[others] - tree.pos[node]
     heading = heading_of(delta[:, 0], delta[:, 1])
     via = tree.cost[node] + model.rotation_time(turn_degrees(tree.head[node], heading)) \
-        + model.translation_time(np.linalg.norm(delta, axis=1))
+        + model.translation_time(tree.lengths(delta, tree.y[others] - tree.y[node]))
     better = others[via < tree.cost[others] - 1e-9]
     if len(better):
-        better = better[collision.segments_free(tree.pos[better], tree.pos[node])]
+        better = better[collision.segments_free(tree.pos[better], tree.pos[node], tree.y[better], tree.y[node])]
     for other in better:
         tree.try_rewire(model, int(other), node)
 
 
 class _Tree:
-    """RRT* tree over (position, arrival heading) states with exact costs."""
+    """RRT* tree over (position, arrival heading) states with exact costs. `y` holds each node's
+    floor height; with `vertical` (several levels) edge lengths include the height change."""
 
-    def __init__(self, capacity: int, start: np.ndarray, heading: float):
+    def __init__(self, capacity: int, start: np.ndarray, heading: float, start_y: float = 0.0,
+                 vertical: bool = False):
         self.pos = np.zeros((capacity, 2))
+        self.y = np.zeros(capacity)
+        self.vertical = vertical
+        self.y[0] = start_y
         self.head = np.zeros(capacity)
         self.cost = np.zeros(capacity)
         self.parent = np.full(capacity, -1, dtype=np.int64)
         self.children: list[list[int]] = [[] for _ in range(capacity)]
         self.pos[0], self.head[0], self.n = start, heading, 1
 
-    def edge_costs(self, model: MotionModel, sources: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Cost (s) of reaching `target` from each node in `sources`, and the arrival heading."""
+    def lengths(self, delta: np.ndarray, rise: np.ndarray) -> np.ndarray:
+        """Edge lengths (m) of x-z offsets `delta` [K, 2] climbing `rise` [K] metres (3-D when
+        `vertical`, else in plan)."""
+        flat = np.linalg.norm(delta, axis=1)
+        return np.hypot(flat, rise) if self.vertical else flat
+
+    def edge_costs(self, model: MotionModel, sources: np.ndarray, target: np.ndarray,
+                   target_y: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """Cost (s) of reaching `target` (floor height `target_y`) from each node in `sources`,
+        and the arrival heading."""
         delta = target - self.pos[sources]
         heading = heading_of(delta[:, 0], delta[:, 1])
-        seconds = model.rotation_time(turn_degrees(self.head[sources], heading)) + model.translation_time(np.linalg.norm(delta, axis=1))
+        length = self.lengths(np.atleast_2d(delta), target_y - self.y[sources])
+        seconds = model.rotation_time(turn_degrees(self.head[sources], heading)) + model.translation_time(length)
         return np.atleast_1d(seconds), heading
 
-    def add(self, parent: int, position: np.ndarray, heading: float, cost: float) -> int:
+    def add(self, parent: int, position: np.ndarray, heading: float, cost: float, y: float = 0.0) -> int:
         i = self.n
         self.pos[i], self.head[i], self.cost[i], self.parent[i] = position, heading, cost, parent
+        self.y[i] = y
         self.children[parent].append(i)
         self.n += 1
         return i
 
     def try_rewire(self, model: MotionModel, node: int, new_parent: int) -> bool:
         """Re-parent `node` under `new_parent` if that lowers its cost and no child's cost rises."""
-        (edge,), (heading,) = self.edge_costs(model, np.array([new_parent]), self.pos[node])
+        (edge,), (heading,) = self.edge_costs(model, np.array([new_parent]), self.pos[node], self.y[node])
         new_cost = self.cost[new_parent] + edge
         if new_cost >= self.cost[node] - 1e-9:
             return False
@@ -213,21 +251,58 @@ class _Planner:
     """One RRT* run: sampling, steering, choose-parent, goal-region truncation and rewiring."""
 
     def __init__(self, grid, goal_distance: np.ndarray, start_xz: np.ndarray, start_heading: float,
-                 model: MotionModel, config: RRTStarConfig, seed_capacity: int = 0):
+                 model: MotionModel, config: RRTStarConfig, seed_capacity: int = 0, start_y: float = 0.0):
         self.grid, self.model, self.config = grid, model, config
         self.collision = CollisionMap(grid, goal_distance)
+        self.levels = self.collision.levels
         reachable = grid.walkable & np.isfinite(goal_distance)
         self.sample_cells = np.argwhere(reachable)
         self.goal_cells = np.argwhere(reachable & (goal_distance < config.success_distance))
         self.rng = np.random.default_rng(config.seed)
-        self.tree = _Tree(config.iterations + 1 + seed_capacity, start_xz, start_heading)
+        capacity = config.iterations + 1 + seed_capacity
+        self.tree = _Tree(capacity, start_xz, start_heading, start_y, vertical=self.levels > 1)
         self.snap = math.radians(config.snap_deg)
-        self.goal_distance_at = self.collision.goal_distance_at
+        self.goal_left = np.zeros(capacity)   # nodes' goal distances (m), for the geodesic bound
+        self.goal_left[0] = self.goal_distance_at(start_xz, start_y)
 
-    def sample(self) -> np.ndarray:
+    def goal_distance_at(self, xz: np.ndarray, y=0.0) -> np.ndarray:
+        """`CollisionMap.goal_distance_at`."""
+        return self.collision.goal_distance_at(xz, y)
+
+    def sample(self) -> tuple[np.ndarray, float]:
+        """A random x-z point in a reachable cell (of any level) and its floor height."""
         pool = self.goal_cells if self.rng.random() < self.config.goal_bias else self.sample_cells
         r, c = pool[self.rng.integers(len(pool))]
-        return self.grid.origin + self.grid.cell * (np.array([c, r], dtype=np.float64) + self.rng.uniform(-0.5, 0.5, 2))
+        local = r % self.grid.level_rows if self.levels > 1 else r
+        xz = self.grid.origin + self.grid.cell * (np.array([c, local], dtype=np.float64) + self.rng.uniform(-0.5, 0.5, 2))
+        return xz, float(self.grid.floor_y[r, c])
+
+    def height_after(self, node: int, point: np.ndarray) -> float:
+        """Floor height at `point` walking straight from `node` (0 on one level: unused)."""
+        if self.levels == 1:
+            return 0.0
+        return self.collision.height_after(self.tree.pos[node], self.tree.y[node], point)
+
+    def distances(self, target: np.ndarray, target_y: float) -> np.ndarray:
+        """Metres from every tree node to `target`: in plan on one level; on several a lower
+        bound of the geodesic, max(3-D Euclidean, |difference of goal distances|)."""
+        tree = self.tree
+        offsets = tree.pos[: tree.n] - target
+        if self.levels == 1:
+            return np.linalg.norm(offsets, axis=1)
+        euclidean = np.hypot(np.linalg.norm(offsets, axis=1), tree.y[: tree.n] - target_y)
+        target_left = float(self.goal_distance_at(target, target_y))
+        with np.errstate(invalid="ignore"):
+            bound = np.abs(self.goal_left[: tree.n] - target_left)
+        return np.fmax(euclidean, np.where(np.isfinite(bound), bound, euclidean))
+
+    def add(self, parent: int, point: np.ndarray, y: float) -> int:
+        """Append the node reaching `point` (height `y`) from `parent`; returns its index."""
+        tree = self.tree
+        (edge,), (heading,) = tree.edge_costs(self.model, np.array([parent]), point, y)
+        node = tree.add(parent, point, float(heading), float(tree.cost[parent] + edge), y)
+        self.goal_left[node] = self.goal_distance_at(point, y)
+        return node
 
     def ray(self, node: int, length: float) -> np.ndarray:
         """The point `length` m straight ahead of tree node `node`."""
@@ -252,18 +327,24 @@ class _Planner:
         start = self.tree.pos[parent]
         count = int(np.ceil(np.linalg.norm(point - start) / (self.grid.cell / 4))) + 1
         along = start + np.linspace(0.0, 1.0, count)[:, None] * (point - start)
-        inside = np.flatnonzero(self.goal_distance_at(along) < self.config.success_distance)
+        heights = 0.0
+        if self.levels > 1:   # the floor walked on from the parent
+            chain = np.stack([along[:, 0], np.full(count, self.tree.y[parent]), along[:, 1]], 1)
+            heights = self.grid.floor_y[self.grid.surface_cells(chain)]
+        inside = np.flatnonzero(self.goal_distance_at(along, heights) < self.config.success_distance)
         return along[inside[0]] if len(inside) else point
 
-    def add_chain(self, polyline: np.ndarray) -> list[int]:
+    def add_chain(self, polyline: np.ndarray, heights: np.ndarray) -> list[int]:
         """Grow a chain of nodes from the root along `polyline` (x-z vertices toward the goal):
         from each chain node to the farthest vertex in line of sight (which also repairs corner
         cuts of the polyline), in pieces of at most max_edge, until the goal region is entered or
-        no vertex ahead is visible. Returns the goal node added ([] if none)."""
+        no vertex ahead is visible. `heights`: the vertices' floor heights. Returns the goal node
+        added ([] if none)."""
         tree, parent, i = self.tree, 0, -1
         while i + 1 < len(polyline):
             ahead = polyline[i + 1:]
-            visible = np.flatnonzero(self.collision.segments_free(ahead, tree.pos[parent]))
+            # walked from the vertex ahead back to the chain node: the node's height is known
+            visible = np.flatnonzero(self.collision.segments_free(ahead, tree.pos[parent], heights[i + 1:], tree.y[parent]))
             if not len(visible):
                 return []
             i += int(visible[-1]) + 1
@@ -271,37 +352,50 @@ class _Planner:
                 continue
             for point in _split_segment(tree.pos[parent], polyline[i], self.config.max_edge):
                 point = self.truncate_at_goal(parent, point)
-                (edge,), (heading,) = tree.edge_costs(self.model, np.array([parent]), point)
-                parent = tree.add(parent, point, float(heading), float(tree.cost[parent] + edge))
-                if self.goal_distance_at(point) < self.config.success_distance:
+                y = self.height_after(parent, point)
+                parent = self.add(parent, point, y)
+                if self.goal_distance_at(point, y) < self.config.success_distance:
                     return [parent]
         return []
 
-    def extend(self, target: np.ndarray) -> tuple[int, bool]:
-        """One RRT* iteration toward `target`; returns (new node or -1, whether it is in the goal)."""
+    def extend(self, target: np.ndarray, target_y: float = 0.0) -> tuple[int, bool]:
+        """One RRT* iteration toward `target` (floor height `target_y`); returns (new node or
+        -1, whether it is in the goal)."""
         tree = self.tree
-        offsets = tree.pos[: tree.n] - target
-        nearest = int(np.argmin(np.einsum("ij,ij->i", offsets, offsets)))
+        if self.levels == 1:
+            offsets = tree.pos[: tree.n] - target
+            nearest = int(np.argmin(np.einsum("ij,ij->i", offsets, offsets)))
+        else:
+            nearest = int(np.argmin(self.distances(target, target_y)))
         point = self.steer(nearest, target)
-        if point is None or not math.isfinite(float(self.goal_distance_at(point))):
+        if point is None:
             return -1, False
-        near = np.flatnonzero(np.linalg.norm(tree.pos[: tree.n] - point, axis=1) <= self.config.connect_radius)
+        y = self.height_after(nearest, point)
+        if not math.isfinite(float(self.goal_distance_at(point, y))):
+            return -1, False
+        if self.levels == 1:
+            near = np.flatnonzero(np.linalg.norm(tree.pos[: tree.n] - point, axis=1) <= self.config.connect_radius)
+        else:
+            near = np.flatnonzero(self.distances(point, y) <= self.config.connect_radius)
         near = np.union1d(near, [nearest])
-        edges, _ = tree.edge_costs(self.model, near, point)
-        choice = _cheapest_free(self.collision, tree.pos[near], point, tree.cost[near] + edges)
+        edges, _ = tree.edge_costs(self.model, near, point, y)
+        choice = _cheapest_free(self.collision, tree.pos[near], point, tree.cost[near] + edges, tree.y[near], y)
         if choice < 0:
             return -1, False
         parent = int(near[choice])
         if parent != nearest:  # continue straight from the chosen parent when nearly aligned
             straight = self.steer(parent, point)
-            if (straight is not None and math.isfinite(float(self.goal_distance_at(straight)))
-                    and self.collision.segments_free(tree.pos[[parent]], straight)[0]):
-                point = straight
-        point = self.truncate_at_goal(parent, point)
-        (edge,), (heading,) = tree.edge_costs(self.model, np.array([parent]), point)
-        node = tree.add(parent, point, float(heading), float(tree.cost[parent] + edge))
+            if straight is not None:
+                straight_y = self.height_after(parent, straight)
+                if (math.isfinite(float(self.goal_distance_at(straight, straight_y)))
+                        and self.collision.segments_free(tree.pos[[parent]], straight, tree.y[[parent]], straight_y)[0]):
+                    point, y = straight, straight_y
+        truncated = self.truncate_at_goal(parent, point)
+        if truncated is not point:
+            point, y = truncated, self.height_after(parent, truncated)
+        node = self.add(parent, point, y)
         _rewire(tree, self.model, self.collision, near, node)
-        return node, bool(self.goal_distance_at(point) < self.config.success_distance)
+        return node, bool(self.goal_distance_at(point, y) < self.config.success_distance)
 
 
 def plan_minimal_time(
@@ -323,20 +417,24 @@ def plan_minimal_time(
     starts at (at most) the time of following it and RRT* improves on it.
     """
     config.validate()
-    start_xz = np.asarray(start, dtype=np.float64)[[0, 2]]
-    seed = np.zeros((0, 2)) if seed_path is None else np.asarray(seed_path, dtype=np.float64).reshape(-1, 3)[:, [0, 2]]
+    start = np.asarray(start, dtype=np.float64)
+    start_xz = start[[0, 2]]
+    seed_3d = np.zeros((0, 3)) if seed_path is None else np.asarray(seed_path, dtype=np.float64).reshape(-1, 3)
+    seed = seed_3d[:, [0, 2]]
     capacity = int(np.ceil(np.linalg.norm(np.diff(np.vstack([start_xz, seed]), axis=0), axis=1) / config.max_edge).sum()) + len(seed)
-    planner = _Planner(grid, goal_distance, start_xz, float(start_heading), model, config, capacity)
+    levels = int(getattr(grid, "levels", 1))
+    start_y = float(start[1]) if levels > 1 else 0.0
+    planner = _Planner(grid, goal_distance, start_xz, float(start_heading), model, config, capacity, start_y)
     tree = planner.tree
     curve = np.full(config.iterations, np.inf)
     best_node, best_time, goal_nodes = -1, math.inf, []
-    if planner.goal_distance_at(tree.pos[0]) < config.success_distance:
+    if planner.goal_distance_at(tree.pos[0], start_y) < config.success_distance:
         best_node, best_time = 0, 0.0
         curve[:] = 0.0
     elif len(planner.goal_cells):
-        goal_nodes = planner.add_chain(seed)
+        goal_nodes = planner.add_chain(seed, seed_3d[:, 1] if levels > 1 else np.zeros(len(seed)))
         for it in range(config.iterations):
-            node, in_goal = planner.extend(planner.sample())
+            node, in_goal = planner.extend(*planner.sample())
             if in_goal:
                 goal_nodes.append(node)
             if goal_nodes:  # rewiring can lower the cost of any goal node already in the tree
@@ -345,8 +443,9 @@ def plan_minimal_time(
             curve[it] = best_time
     path = np.zeros((0, 3))
     if best_node >= 0:
-        xz = tree.pos[tree.path_to(best_node)]
-        path = np.stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]], axis=1)
+        nodes = tree.path_to(best_node)
+        xz = tree.pos[nodes]
+        path = np.stack([xz[:, 0], tree.y[nodes], xz[:, 1]], axis=1)
         rows, cols = grid.world_to_cell(path)
         path[:, 1] = grid.floor_y[rows, cols]
     return PlanResult(best_time, path, curve, tree.n)

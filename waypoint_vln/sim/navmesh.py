@@ -89,6 +89,11 @@ class WalkableGrid:
         self._level_floor = floor_y.reshape(self.levels, self.level_rows, -1)
         self._level_walkable = walkable.reshape(self.levels, self.level_rows, -1)
         self.twins = _twin_cells(walkable, floor_y, self.levels)
+        with np.errstate(invalid="ignore"):   # per raster column: its floor if all levels agree
+            finite = np.isfinite(self._level_floor)
+            low = np.where(finite, self._level_floor, np.inf).min(0)
+            single = finite.any(0) & (np.where(finite, self._level_floor, -np.inf).max(0) - low <= 1e-6)
+        self._single_floor = np.where(single, low, np.nan).astype(np.float64)
         labels, count = ndimage.label(walkable)   # 4-connected, as fast marching propagates
         if len(self.twins):
             labels, count = _join_twins(labels, count, self.twins)
@@ -297,16 +302,17 @@ class WalkableGrid:
         return point
 
     def surface_cells(self, points) -> tuple[np.ndarray, np.ndarray]:
-        """(rows, cols) of a chain of points [N, 3] at most one cell apart walked from the first
-        one: one level, `world_to_cell`; several, each point's level is the one whose floor
-        is nearest to the height reached so far (the first point's y, then the floor of the
-        last point whose column holds one surface only), so a walk up the stairs continues on
-        the upper floor. Off-grid points give (-1, -1)."""
-        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        """(rows, cols) [..., N] of chains of points [..., N, 3] (consecutive points at most one
+        cell apart) walked from their first point: one level, `world_to_cell`; several, each
+        point's level is the one whose floor is nearest to the height reached so far (the first
+        point's y, then the floor of the last point whose column holds one surface only), so a
+        walk up the stairs continues on the upper floor. Off-grid points give (-1, -1)."""
+        points = np.asarray(points, dtype=np.float64)
         if self.levels == 1:
             return self.world_to_cell(points)
-        rows, cols, _ = self._follow_surface(points[None])
-        return rows[0], cols[0]
+        rows, cols, _ = self._follow_surface(points.reshape(-1, *points.shape[-2:]) if points.ndim > 1
+                                             else points.reshape(1, 1, 3))
+        return rows.reshape(points.shape[:-1]), cols.reshape(points.shape[:-1])
 
     def _follow_surface(self, chains: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rows, cols, floor) [K, n] of `surface_cells` for chains [K, n, 3] (several levels)."""
@@ -315,11 +321,8 @@ class WalkableGrid:
         inside = (local >= 0) & (local < self.level_rows) & (cols >= 0) & (cols < self.shape[1])
         r, c = np.clip(local, 0, self.level_rows - 1), np.clip(cols, 0, self.shape[1] - 1)
         floors = self._level_floor[:, r, c].astype(np.float64)     # [levels, K, n]
-        finite = np.isfinite(floors)
-        with np.errstate(invalid="ignore"):
-            low = np.where(finite, floors, np.inf).min(0)
-            high = np.where(finite, floors, -np.inf).max(0)
-        single = inside & np.isfinite(low) & (high - low <= 1e-6)   # one surface in this column
+        low = self._single_floor[r, c]
+        single = inside & np.isfinite(low)   # one surface in this column
         n = chains.shape[1]
         last_single = np.maximum.accumulate(np.where(single, np.arange(n), -1), axis=1)
         reference = np.where(last_single >= 0, np.take_along_axis(low, np.maximum(last_single, 0), 1),
@@ -330,22 +333,22 @@ class WalkableGrid:
         return rows, np.where(inside, cols, -1), floor
 
     def steps_are_walkable(self, points) -> np.ndarray:
-        """bool[N] for consecutive points [N, 3] at most one cell apart: point i is walkable and
-        (for i > 0) reachable from point i - 1 without passing between two blocked cells that
-        touch only at a corner (a diagonal move needs one of the two side cells walkable) and,
-        with several levels, without a change of floor height above `max_climb` (cells of
-        `surface_cells`).
+        """bool[..., N] for chains of consecutive points [..., N, 3] at most one cell apart
+        (points [N, 3]: one chain): point i is walkable and (for i > 0) reachable from point
+        i - 1 without passing between two blocked cells that touch only at a corner (a diagonal
+        move needs one of the two side cells walkable) and, with several levels, without a
+        change of floor height above `max_climb` (cells of `surface_cells`).
 
         This is the one walkability predicate of the project: `move_forward` applies it to its
         sub-steps, `segments_are_walkable` to points sampled along straight segments."""
+        points = np.asarray(points, dtype=np.float64)
+        shape = points.shape[:-1]
+        chains = points.reshape(-1, *points.shape[-2:]) if points.ndim > 1 else points.reshape(1, 1, 3)
         if self.levels > 1:
-            points = np.asarray(points, dtype=np.float64)
-            rows, cols, floor = self._follow_surface(points.reshape(1, -1, 3))
-            return self._chains_free(rows + 1, cols + 1, floor).reshape(points.shape[:-1])
-        rows, cols = self.world_to_cell(points)
-        if rows.ndim == 0:
-            return self._chains_free(rows.reshape(1, 1) + 1, cols.reshape(1, 1) + 1).reshape(())
-        return self._chains_free((rows + 1).reshape(1, -1), (cols + 1).reshape(1, -1)).reshape(rows.shape)
+            rows, cols, floor = self._follow_surface(chains)
+            return self._chains_free(rows + 1, cols + 1, floor).reshape(shape)
+        rows, cols = self.world_to_cell(chains)
+        return self._chains_free(rows + 1, cols + 1).reshape(shape)
 
     def _chains_free(self, rows: np.ndarray, cols: np.ndarray, floor: np.ndarray | None = None) -> np.ndarray:
         """`steps_are_walkable` of chains of **padded** cell indices [K, n] (cell [r, c] is
