@@ -1,5 +1,5 @@
-"""IL with frozen encoders: shards store feature maps, the update never re-encodes or
-back-propagates into the encoders, and truncated BPTT (`il.bptt_steps`) keeps the loss."""
+"""Frozen encoders: IL shards and the PPO rollout store feature maps, the updates never re-encode
+or back-propagate into the encoders, and truncated BPTT (`il.bptt_steps`) keeps the IL loss."""
 
 import pytest
 import torch
@@ -87,3 +87,46 @@ def test_a_data_dir_mixing_frames_and_features_is_refused(tiny_data, tmp_path):
     feats, feat_paths = _trainer_and_shards(tiny_data, tmp_path / "features")
     with pytest.raises(DataFileError, match="one IL data dir holds one kind"):
         load_sequences([feat_paths[0], frame_paths[0]], feats.stored_encoder())
+
+
+def test_batches_read_ahead_are_the_batches(tiny_data, tmp_path):
+    trainer, paths = _trainer_and_shards(tiny_data, tmp_path)
+    batches = [paths[:2], paths[2:4], paths[:1]]
+    ahead = list(trainer.loaded_ahead(batches))
+    assert len(ahead) == 3
+    for got, paths_of in zip(ahead, batches, strict=True):
+        want = trainer.load_batch(paths_of)
+        assert torch.equal(got.masks, want.masks) and all(torch.equal(got.obs[k], want.obs[k]) for k in want.obs)
+    reader = trainer.loaded_ahead(batches)
+    next(reader)
+    reader.close()  # a stop request leaves the loop early: the pending read is dropped
+    assert list(trainer.loaded_ahead([])) == []
+
+
+def test_ppo_update_with_stored_features_never_runs_the_encoders(tiny_data, tmp_path):
+    from waypoint_vln.data.episodes import load_split
+    from waypoint_vln.env.vector import SyncVectorEnv
+    from waypoint_vln.train.actor_critic import WaypointActorCritic
+    from waypoint_vln.train.builders import build_policy, env_factories
+    from waypoint_vln.train.ddppo import PPOTrainer
+    from waypoint_vln.train.distributed import DistributedContext
+
+    cfg = small_config(tiny_data, tmp_path, "train.algorithm=ppo", "ppo.rollout_steps=4", "ppo.num_mini_batches=2",
+                       "model.freeze_encoders=true", "model.allow_random_frozen_encoders=true")
+    policy = build_policy(cfg.model, load_split(cfg.data_dir, "train", check=False))
+    envs = SyncVectorEnv(env_factories(cfg, "train", 0, 2))
+    trainer = PPOTrainer(cfg.ppo, WaypointActorCritic(policy, "cpu", True, torch.Generator().manual_seed(0)),
+                         envs, DistributedContext())
+    trainer.collect()
+    calls = []
+    hooks = [m.register_forward_hook(lambda *_: calls.append(1)) for m in (policy.rgb_encoder, policy.depth_encoder)]
+    before = [p.detach().clone() for m in (policy.rgb_encoder, policy.depth_encoder) for p in m.parameters()]
+    head = policy.stop_logit.weight.detach().clone()
+    trainer.update()
+    for hook in hooks:
+        hook.remove()
+    envs.close()
+    assert calls == []
+    assert all(torch.equal(p, q) for p, q in zip(before, [p for m in (policy.rgb_encoder, policy.depth_encoder)
+                                                          for p in m.parameters()], strict=True))
+    assert not torch.equal(head, policy.stop_logit.weight)
