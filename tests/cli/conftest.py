@@ -22,6 +22,28 @@ def tiny_dir(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.fixture(scope="session")
+def island_goal(tiny_dir) -> list[float]:
+    """A walkable point [x, y, z] (m) of tiny's val_unseen scene on an island of the walkable grid
+    that no val_unseen start is on (a goal those starts cannot reach): the middle cell of the
+    largest such island."""
+    import numpy as np
+
+    from waypoint_vln.data.episodes import load_split
+    from waypoint_vln.sim.simulator import Simulator
+
+    split = load_split(tiny_dir, "val_unseen")
+    (scene_id,) = {e.scene_id for e in split.episodes}
+    grid = Simulator.from_scene_file(split.scenes_dir / scene_id).grid
+    starts = {grid.island_of(e.start_position) for e in split.episodes}
+    ids, sizes = np.unique(grid.islands[grid.islands >= 0], return_counts=True)
+    others = [(size, island) for island, size in zip(ids, sizes, strict=True) if island not in starts]
+    assert others, "tiny's val_unseen scene has no island apart from its starts'"
+    rows, cols = np.nonzero(grid.islands == max(others)[1])
+    middle = len(rows) // 2
+    return [float(v) for v in grid.cell_to_world(rows[middle], cols[middle])]
+
+
 @pytest.fixture
 def broken_copy(tiny_dir, tmp_path) -> Callable[..., Path]:
     """`broken_copy(change, split="val_unseen")`: a copy of `tiny_dir` at `tmp_path/<nesting>/data`

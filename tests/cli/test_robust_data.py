@@ -12,7 +12,6 @@ from waypoint_vln.data.placement import MAX_FLOOR_OFFSET
 from waypoint_vln.fileio import read_json
 
 SPLIT = "val_unseen"
-ISLAND_GOAL = [5.175, 0.44, -5.575]   # walkable, but cut off from every val_unseen start in tiny
 
 
 def first(raw: dict) -> dict:
@@ -35,7 +34,6 @@ def test_check_passes_the_intact_benchmark(tiny_dir):
     (lambda e: e["info"].update(geodesic_distance=-2.0), "info.geodesic_distance", "> 0"),
     (lambda e: e.update(reference_path=e["reference_path"][:1]), "reference_path", "one point"),
     (lambda e: e["goals"][0].update(position=list(e["start_position"])), "goals[0].position", "coincides"),
-    (lambda e: e["goals"][0].update(position=ISLAND_GOAL), "goals[0].position", "not reachable"),
     (lambda e: e["goals"][0].update(position=[500.0, 0.0, 500.0]), "goals[0].position", "off the walkable"),
     (lambda e: e["goals"][0]["position"].__setitem__(1, e["goals"][0]["position"][1] + 50), "goals[0].position", "above"),
     (lambda e: e["start_position"].__setitem__(1, e["start_position"][1] - 3), "start_position", "below"),
@@ -53,6 +51,14 @@ def test_check_names_file_episode_and_field(broken_copy, change, field, words):
     code, lines = check_problems(data)
     assert code == 1
     assert any(f"{SPLIT}.json.gz: episode 1: field {field!r}" in line and words in line for line in lines), lines
+
+
+def test_check_names_a_goal_the_start_cannot_reach(broken_copy, island_goal):
+    data = broken_copy(lambda raw: first(raw)["goals"][0].update(position=island_goal))
+    code, lines = check_problems(data)
+    assert code == 1
+    assert any(f"{SPLIT}.json.gz: episode 1: field 'goals[0].position'" in line and "not reachable" in line
+               for line in lines), lines
 
 
 def test_goal_height_tolerance_is_the_documented_one(broken_copy):

@@ -19,7 +19,6 @@ from waypoint_vln.eval.sct import _Tree
 from waypoint_vln.fileio import DataFileError, read_json
 
 SPLIT = "val_unseen"
-ISLAND_GOAL = [5.175, 0.44, -5.575]   # walkable, but cut off from every val_unseen start in tiny
 FAST = ["--agent", "oracle-cn", "--no-sct"]
 
 
@@ -39,12 +38,12 @@ def records_by_id(run_dir) -> dict[str, dict]:
     return {str(r["episode_id"]): r for r in read_episode_log(run_dir / EPISODES_FILE)}
 
 
-def test_unrunnable_episodes_are_reported_and_skipped(broken_copy, intact_run, tmp_path):
+def test_unrunnable_episodes_are_reported_and_skipped(broken_copy, intact_run, island_goal, tmp_path):
     def change(raw):
         goals = [e["goals"][0] for e in raw["episodes"][:3]]
         goals[0]["position"] = [500.0, 0.0, 500.0]      # outside the house: infinite geodesic
         goals[1]["position"][1] += 50.0                  # 50 m above the real goal
-        goals[2]["position"] = ISLAND_GOAL               # an island the start cannot reach
+        goals[2]["position"] = island_goal               # an island the start cannot reach
 
     data = broken_copy(change)
     out = tmp_path / "run"

@@ -10,7 +10,6 @@ import pytest
 from cli_helpers import assert_clean_error, invoke
 
 SPLIT = "val_unseen"
-ISLAND_GOAL = [5.175, 0.44, -5.575]   # walkable, but cut off from every val_unseen start in tiny
 
 
 @pytest.fixture
@@ -70,7 +69,6 @@ def test_bad_yaml_names_the_file_or_key(tmp_path, yaml_text, words):
     ("train", lambda raw: raw["episodes"][0].update(scene_id="../../../outside/evil.glb"), ["'scene_id'"]),
     ("train", lambda raw: raw["episodes"][0]["instruction"].update(instruction_tokens=[1, 2]), ["'instruction_tokens'"]),
     ("train", lambda raw: raw.update(episodes="all"), ["'episodes'"]),
-    (SPLIT, lambda raw: raw["episodes"][0]["goals"][0].update(position=ISLAND_GOAL), ["episode 1", "'goals[0].position'", "not reachable"]),
     (SPLIT, lambda raw: raw["episodes"][0]["goals"][0]["position"].__setitem__(1, 50.0), ["episode 1", "'goals[0].position'", "above"]),
     ("train", lambda raw: raw["episodes"][0]["goals"][0].update(position=[500.0, 0.0, 500.0]), ["'goals[0].position'", "off the walkable"]),
 ])
@@ -78,6 +76,13 @@ def test_broken_or_unrunnable_data_is_refused_before_training(broken_copy, confi
     data = broken_copy(change, split=split)
     out = tmp_path / "run"
     assert_clean_error(train(config_file, data, out), f"{split}.json.gz", *words)
+    assert not out.exists()
+
+
+def test_a_goal_the_start_cannot_reach_is_refused_before_training(broken_copy, config_file, island_goal, tmp_path):
+    data = broken_copy(lambda raw: raw["episodes"][0]["goals"][0].update(position=island_goal), split=SPLIT)
+    out = tmp_path / "run"
+    assert_clean_error(train(config_file, data, out), f"{SPLIT}.json.gz", "episode 1", "'goals[0].position'", "not reachable")
     assert not out.exists()
 
 
