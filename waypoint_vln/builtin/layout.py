@@ -164,7 +164,7 @@ def _assign_types(rects: list[Rect], hallways: set[int], rng: np.random.Generato
         types[i] = str(t)
     if len(rects) >= 6 and rng.random() < PORCH_PROBABILITY:
         outline = _outline(rects)
-        corners = [i for i in others if types[i] not in _CORE_TYPES and _is_corner(exterior_sides(rects[i], outline))]
+        corners = [i for i in others if types[i] not in _CORE_TYPES and _is_corner(_exterior_sides(rects[i], outline))]
         if corners:
             types[corners[int(rng.integers(len(corners)))]] = "porch"
     return types
@@ -179,7 +179,7 @@ def _is_corner(sides: tuple[int, ...]) -> bool:
     return any((side + 1) % 4 in sides for side in sides)
 
 
-def exterior_sides(rect: Rect, outline: Rect) -> tuple[int, ...]:
+def _exterior_sides(rect: Rect, outline: Rect) -> tuple[int, ...]:
     """Sides (0 -z, 1 +x, 2 +z, 3 -x) of `rect` that lie on the house's rectangular `outline`."""
     eps = 1e-6
     on = (abs(rect.z0 - outline.z0) < eps, abs(rect.x1 - outline.x1) < eps,
@@ -455,7 +455,7 @@ def generate_house(seed: int) -> Scene:
     rects, hallways = _split_footprint(rng)
     types = _assign_types(rects, hallways, rng)
     outline = _outline(rects)
-    plans = [_RoomPlan(id=i, rect=r, type=t, exterior=exterior_sides(r, outline))
+    plans = [_RoomPlan(id=i, rect=r, type=t, exterior=_exterior_sides(r, outline))
              for i, (r, t) in enumerate(zip(rects, types, strict=True))]
     doors = _place_doors(plans, rng)
     builder = MeshBuilder()
