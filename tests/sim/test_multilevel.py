@@ -170,3 +170,27 @@ def test_plain_two_storey_glb_is_navigated_across_floors(house_mesh, tmp_path):
     route = sim.shortest_path(FAR_GROUND, FAR_UPPER)
     assert len(route) and np.isclose(route[-1][1], STOREY_HEIGHT)
     assert sim.grid.segments_are_walkable(route[:-1], route[1:]).all()
+
+
+def test_maps_draw_each_floor(house, house_mesh, tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from waypoint_vln.sim.maps import BLOCKED_RGBA, draw_scene_map
+
+    grid, _ = house
+    scene = Scene(name="two_storeys", mesh=house_mesh)
+    shown = []
+    for level in range(grid.levels):
+        fig, ax = plt.subplots()
+        draw_scene_map(ax, scene, grid, level=level)
+        rgba = ax.images[0].get_array()
+        shown.append(~np.isclose(rgba[..., 3], BLOCKED_RGBA[3]))
+        plt.close(fig)
+    block = slice(0, grid.level_rows)
+    assert shown[0].shape == (grid.level_rows, grid.shape[1])
+    assert np.array_equal(shown[0], grid.walkable[block])
+    assert np.array_equal(shown[1], grid.walkable[grid.level_rows:])
+    assert not np.array_equal(shown[0], shown[1])

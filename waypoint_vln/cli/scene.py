@@ -84,11 +84,18 @@ def write_scene_picture(scene, out: Path, xz: tuple[float, float] | None, headin
 
     fig = plt.figure(figsize=(18, 7))
     spec = fig.add_gridspec(4, 8, width_ratios=[1.6, 1.6] + [1] * 6)
-    ax_map = fig.add_subplot(spec[:, :2])
-    draw_scene_map(ax_map, scene, grid)
-    draw_pose(ax_map, position, heading)
-    ax_map.set_title(f"{scene.name}  pose x={position[0]:.2f} z={position[2]:.2f} "
-                     f"heading={math.degrees(heading):.0f} deg")
+    # One map per storey of the walkable grid, the highest on top; the pose on its own storey.
+    pose_level = int(grid.level_of(grid.world_to_cell(position)[0]))
+    span = 4 // min(grid.levels, 4)
+    for level in range(min(grid.levels, 4)):
+        top = (min(grid.levels, 4) - 1 - level) * span
+        ax_map = fig.add_subplot(spec[top:top + span, :2])
+        draw_scene_map(ax_map, scene, grid, level=level if grid.levels > 1 else None)
+        storey = f"  floor {level} (y = {grid.level_heights[level]:.2f} m)" if grid.levels > 1 else ""
+        if level == pose_level:
+            draw_pose(ax_map, position, heading)
+            storey += f"  pose x={position[0]:.2f} z={position[2]:.2f} heading={math.degrees(heading):.0f} deg"
+        ax_map.set_title(f"{scene.name}{storey}", **({"fontsize": 8} if grid.levels > 1 else {}))
     for i in range(NUM_FRAMES):
         for block, (key, cmap) in enumerate((("rgb", None), ("depth", "gray"))):
             ax = fig.add_subplot(spec[2 * block + i // 6, 2 + i % 6])

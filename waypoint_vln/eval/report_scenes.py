@@ -34,12 +34,15 @@ PANORAMA_ORDER = tuple((NUM_FRAMES // 2 - i) % NUM_FRAMES for i in range(NUM_FRA
 FRAME_JPEG_QUALITY = 85
 
 
-def scene_levels(scene) -> list[tuple[int, float]]:
-    """[(level, floor height m)] of the scene's storeys, lowest first ([(0, lowest floor)] for a
-    scene without room annotations)."""
+def scene_levels(scene, grid=None) -> list[tuple[int, float]]:
+    """[(level, floor height m)] of the scene's storeys, lowest first; a scene without room
+    annotations: the levels of its walkable `grid` (`WalkableGrid.level_heights`) when it has
+    several, else [(0, lowest floor)]."""
     floors: dict[int, float] = {}
     for room in scene.rooms:
         floors[room.level] = min(floors.get(room.level, room.floor_y), room.floor_y)
+    if not floors and getattr(grid, "levels", 1) > 1:
+        return [(k, float(y)) for k, y in enumerate(grid.level_heights)]
     if not floors:
         return [(0, float(scene.bounds[0][1]))]
     return sorted(floors.items(), key=lambda item: item[1])
@@ -74,13 +77,15 @@ def draw_floor_maps(scene, grid, out_dir: str | Path, stem: str) -> list[dict]:
     extent = map_extent(scene)
     x0, z0, width, height = extent
     ppm = min(PIXELS_PER_METRE, MAX_MAP_PIXELS / max(width, height))
-    levels = scene_levels(scene)
+    levels = scene_levels(scene, grid)
+    per_level_grid = len(levels) == 1 or getattr(grid, "levels", 1) == len(levels)
     out = []
     for level, floor_y in levels:
         dpi = 100
         fig = plt.figure(figsize=(width * ppm / dpi, height * ppm / dpi), dpi=dpi)
         ax = fig.add_axes((0, 0, 1, 1))
-        draw_scene_map(ax, scene, grid if len(levels) == 1 else None, level=level if scene.rooms else None)
+        draw_scene_map(ax, scene, grid if per_level_grid else None,
+                       level=level if scene.rooms or getattr(grid, "levels", 1) > 1 else None)
         ax.set_xlim(x0, x0 + width)
         ax.set_ylim(z0 + height, z0)   # -z up: the image's top row is the smallest z
         ax.set_aspect("auto")

@@ -37,7 +37,9 @@ def draw_scene_map(ax, scene: Scene, navigable=None, *, labels: bool = True,
     the navigable area (cells that are not walkable are shaded dark) into `ax`.
 
     `navigable`: an object with `walkable` bool[rows, cols], `origin` (x, z of cell [0, 0]'s
-    centre) and `cell` (m), e.g. a `WalkableGrid`; rows run along +z, columns along +x.
+    centre) and `cell` (m), e.g. a `WalkableGrid`; rows run along +z, columns along +x; a grid
+    of several `levels` (rows stacked per level) shows the walkable cells of level `level`
+    (None: walkable on any level).
     `level`: draw only rooms of that storey (None = all). Scenes without rooms (plain meshes)
     get their mesh footprint outline instead.
     """
@@ -49,6 +51,10 @@ def draw_scene_map(ax, scene: Scene, navigable=None, *, labels: bool = True,
                              edgecolor="#444444", linewidth=1.0, zorder=1))
     if navigable is not None:
         walkable = np.asarray(navigable.walkable, dtype=bool)
+        levels = int(getattr(navigable, "levels", 1))
+        if levels > 1:
+            per_level = walkable.reshape(levels, -1, walkable.shape[1])
+            walkable = per_level.any(0) if level is None else per_level[min(level, levels - 1)]
         rgba = np.zeros((*walkable.shape, 4))
         rgba[~walkable] = BLOCKED_RGBA
         x0, z0 = np.asarray(navigable.origin, dtype=float) - navigable.cell / 2

@@ -171,6 +171,12 @@ class WalkableGrid:
         """(levels * level_rows, cols): the shape of `walkable`, `floor_y` and distance fields."""
         return self.walkable.shape
 
+    @property
+    def level_heights(self) -> np.ndarray:
+        """float64[levels]: median floor height (m) of each level's walkable cells, ground first."""
+        return np.array([float(np.median(floor[walkable])) if walkable.any() else math.nan
+                         for floor, walkable in zip(self._level_floor, self._level_walkable, strict=True)])
+
     def level_of(self, rows) -> np.ndarray:
         """Level (storey index, 0 = ground) of stacked grid rows."""
         return np.asarray(rows) // self.level_rows
