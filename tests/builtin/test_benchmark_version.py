@@ -25,6 +25,7 @@ TINY_DIGESTS = {
     "1": "fcd69a77c2029760dd1041896644a0584975b4f3b5e157b42dc04936b99d318e",
     "2": "db5cdb82eafb0410c520187f7202d71d002c1af8ce3824a6f6a0c395c0c6bbd2",
     "3": "0b3b7eb7fb51b9855a67d32fbd38deb46fdeee0b0af7a3211ccad8041d606dd6",
+    "4": "bd151fbbe87c0b32212f88646b8e349e7f5a8ac70103fc9f473520c47a5715af",
 }
 """BENCHMARK_VERSION -> `tiny_digest` of `data generate --profile tiny --seed 0` at that version."""
 DECIMALS = 3

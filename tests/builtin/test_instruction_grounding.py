@@ -35,7 +35,7 @@ def _turn_grammar() -> re.Pattern:
     """One regex over every turn template: group `dir` holds left / right (absent for "around")."""
     keys = ("turn_plain", "turn_slight", "turn_sharp", "turn_degrees", "turn_around", "around_degrees",
             "turn_immediate", "around_immediate",
-            "start_plain", "start_slight", "start_around")
+            "start_plain", "start_pivot", "start_slight", "start_around")
     templates = sorted({t for k in keys for t in gen._W[k]}, key=len, reverse=True)
     alternatives = []
     for t in templates:

@@ -752,7 +752,9 @@ _W = {
              "the end point is by the {thing}", "stop directly in front of the {thing}",
              "come to a halt beside the {thing}", "stand still near the {thing}", "stop facing the {thing}",
              "stop when you are near the {thing}", "wait close to the {thing}", "your goal is the {thing}",
-             "find the {thing} and stop there", "stop and wait near the {thing}"),
+             "find the {thing} and stop there", "stop and wait near the {thing}", "stop right next to the {thing}",
+             "your stopping point is the {thing}", "end next to the {thing}", "stop and stand by the {thing}",
+             "arrive at the {thing} and stop", "come to the {thing} and halt"),
     "stop_it": ("stop in front of it", "stop when you reach it", "stop next to it", "wait there", "stop there",
                 "stop once you get there", "wait beside it", "stop right there"),
     "stop_between": ("stop between the {thing} and the {other}", "wait between the {thing} and the {other}",
@@ -783,6 +785,7 @@ _W = {
     "turn_around": ("turn around", "make a u-turn", "turn all the way around", "turn back"),
     "start_plain": ("turn {dir}", "turn to your {dir}", "face {dir}", "turn to the {dir}", "rotate {dir}",
                     "first turn {dir}", "start by turning {dir}", "turn {dir} first", "go {dir}"),
+    "start_pivot": ("pivot {dir}", "rotate yourself to the {dir}", "swivel {dir}", "turn yourself {dir}"),
     "start_slight": ("turn slightly {dir}", "bear {dir}", "face slightly {dir}", "turn a little {dir}",
                      "turn slightly to your {dir}"),
     "start_around": ("turn around", "turn around", "face the other way", "turn all the way around",
@@ -817,7 +820,7 @@ _AHEAD_DOOR = ("{door} ahead", "{door} in front of you", "{door} ahead of you", 
                "{door} directly ahead")
 _JOINERS = (" and ", " and ", " then ", ", then ", " and then ", ", ", " and ")
 _OPENERS = ("now ", "next ", "then ", "from there ", "after that ", "from here ", "here ")
-_FINALLY = ("finally ", "at last ", "in the end ")
+_FINALLY = ("finally ", "finally ", "in the end ")
 _FINISHERS = (" and wait there", " and wait", ". That is your goal", ". You are done", ". Wait there",
               ". This is your destination", ". That is where you should stop", ". You have reached your goal",
               " and stay there", ". You will be at your destination")
@@ -831,7 +834,7 @@ _AFTER_EXIT = ("after exiting the {room}, ", "once you are out of the {room}, ",
 _MOVEMENT = ("walk forward", "go straight", "walk straight", "move forward", "continue straight", "keep walking",
              "go forward", "keep going", "proceed forward", "move ahead")
 STYLES = ("terse", "plain", "verbose")
-STYLE_WEIGHTS = (0.5, 0.38, 0.12)
+STYLE_WEIGHTS = (0.6, 0.3, 0.1)
 """Share of instructions in each style: terse (no optional clauses), plain, verbose (every
 optional clause, more landmarks)."""
 SLIGHT_DROP = {"terse": 0.7, "plain": 0.4, "verbose": 0.0}
@@ -898,6 +901,8 @@ class _Wording:
             return self.pick(_W["turn_sharp"]).format(dir=direction)
         prefix = "start" if start else "turn"
         key = f"{prefix}_around" if direction == "around" else f"{prefix}_{sharpness}"
+        if start and key == "start_plain" and self.chance(0.15):
+            key = "start_pivot"
         text = self.pick(_W[key]).format(dir=direction)
         return f"{text} again" if again and direction != "around" and self.chance(0.4) else text
 
@@ -917,7 +922,7 @@ def _stop_clause(event: Event, w: _Wording) -> str:
     if not event.relation:
         thing = w.placed(thing, event.place)
     room = w.room(event)
-    if event.relation and w.chance(0.8):
+    if event.relation and w.chance(0.5):
         other = w.thing(event.other, event.other_color, event.other_color_needed)
         key = "stop_between" if event.relation == "between" else "stop_next_to"
         return w.pick(_W[key]).format(thing=thing, other=other)
@@ -974,7 +979,7 @@ def _clause(event: Event, w: _Wording, previous: Event | None) -> str | None:
             key = "enter_turn" if event.kind == "enter" else "through_turn"
             text = w.pick(_W[key]).format(turn=w.turn(event.turn, event.angle), room=room)
             return f"{w.pick(_MOVEMENT)} and {text}" if _rotates(previous) else text
-        if event.kind == "through" and w.chance({"terse": 0.8, "plain": 0.3, "verbose": 0.0}[w.style]):
+        if event.kind == "through" and w.chance({"terse": 0.8, "plain": 0.5, "verbose": 0.0}[w.style]):
             return None
         door = w.door(event)
         if door and event.kind != "exit" and w.chance({"terse": 0.2, "plain": 0.4, "verbose": 0.7}[w.style]):
