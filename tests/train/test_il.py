@@ -130,10 +130,12 @@ def _params(trainer: ILTrainer) -> list[torch.Tensor]:
 
 
 @pytest.mark.slow
-def test_il_resume_after_stop_is_bit_exact(tiny_data, tmp_path):
+@pytest.mark.parametrize("encoders", [(), ("model.freeze_encoders=true", "model.allow_random_frozen_encoders=true")],
+                         ids=["trained", "frozen-stored-features"])
+def test_il_resume_after_stop_is_bit_exact(tiny_data, tmp_path, encoders):
     """k batches, stop (as on SIGTERM: checkpoint and return), resume, the rest == one go."""
     over = ("il.mode=dagger", "il.iterations=2", "il.episodes_per_iteration=3", "il.epochs_per_iteration=2",
-            "il.batch_episodes=2", "il.beta=0.5")
+            "il.batch_episodes=2", "il.beta=0.5", *encoders)
     full = ILTrainer(small_config(tiny_data, tmp_path / "full", *over), progress=False)
     full.run()
 
