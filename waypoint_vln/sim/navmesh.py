@@ -94,6 +94,9 @@ class WalkableGrid:
             low = np.where(finite, self._level_floor, np.inf).min(0)
             single = finite.any(0) & (np.where(finite, self._level_floor, -np.inf).max(0) - low <= 1e-6)
         self._single_floor = np.where(single, low, np.nan).astype(np.float64)
+        # ... the level a point there is on (a walkable one first), and columns of several floors
+        self._single_level = np.argmin(_level_scores(self._level_floor, self._level_walkable, low), axis=0)
+        self._several_floors = finite.any(0) & ~single
         labels, count = ndimage.label(walkable)   # 4-connected, as fast marching propagates
         if len(self.twins):
             labels, count = _join_twins(labels, count, self.twins)
@@ -326,17 +329,22 @@ class WalkableGrid:
         local = np.floor((chains[..., 2] - self.origin[1]) / self.cell + 0.5).astype(np.int64)
         inside = (local >= 0) & (local < self.level_rows) & (cols >= 0) & (cols < self.shape[1])
         r, c = np.clip(local, 0, self.level_rows - 1), np.clip(cols, 0, self.shape[1] - 1)
-        floors = self._level_floor[:, r, c].astype(np.float64)     # [levels, K, n]
         low = self._single_floor[r, c]
         single = inside & np.isfinite(low)   # one surface in this column
-        n = chains.shape[1]
-        last_single = np.maximum.accumulate(np.where(single, np.arange(n), -1), axis=1)
-        reference = np.where(last_single >= 0, np.take_along_axis(low, np.maximum(last_single, 0), 1),
-                             chains[:, :1, 1])
-        level = np.argmin(_level_scores(floors, self._level_walkable[:, r, c], reference), axis=0)
-        floor = np.take_along_axis(floors, level[None], 0)[0]
-        rows = np.where(inside, local + level * self.level_rows, -1)
-        return rows, np.where(inside, cols, -1), floor
+        level = self._single_level[r, c]
+        several = inside & self._several_floors[r, c]
+        if several.any():   # choose by the height reached: the last single-surface floor before
+            n = chains.shape[1]
+            last_single = np.maximum.accumulate(np.where(single, np.arange(n), -1), axis=1)
+            reference = np.where(last_single >= 0, np.take_along_axis(low, np.maximum(last_single, 0), 1),
+                                 chains[:, :1, 1])
+            rs, cs = r[several], c[several]
+            level = level.copy()
+            level[several] = np.argmin(_level_scores(self._level_floor[:, rs, cs], self._level_walkable[:, rs, cs],
+                                                     reference[several]), axis=0)
+        rows = local + level * self.level_rows
+        floor = np.where(inside, self.floor_y[np.where(inside, rows, 0), c], np.nan)
+        return np.where(inside, rows, -1), np.where(inside, cols, -1), floor
 
     def steps_are_walkable(self, points) -> np.ndarray:
         """bool[..., N] for chains of consecutive points [..., N, 3] at most one cell apart
