@@ -147,3 +147,25 @@ def test_frame_size_mismatch_and_bad_values_are_named():
         load_config(ExperimentConfig, None, ["train.algorithm=sac"])
     with pytest.raises(ConfigError, match="ppo.num_mini_batches=8"):
         load_config(ExperimentConfig, None, ["ppo.num_mini_batches=8"])
+
+
+@pytest.mark.parametrize("weights", [[], ["model.rgb_weights=pkg:encoders/compact-rgb.pt"]])
+def test_frozen_encoders_without_weight_files_are_refused(weights):
+    frozen = ["model.freeze_encoders=true", *weights]
+    with pytest.raises(ConfigError, match=r"model\.freeze_encoders .*model\.depth_weights.*model\.allow_random_frozen_encoders") as e:
+        load_config(ExperimentConfig, None, frozen)
+    assert "\n" not in str(e.value) and ("model.rgb_weights" in str(e.value)) == (not weights)
+    assert load_config(ExperimentConfig, None, [*frozen, "model.allow_random_frozen_encoders=true"]).model.freeze_encoders
+    assert load_config(ExperimentConfig, None, [*frozen, "train.init_checkpoint=runs/x/best.pt"]).model.freeze_encoders
+
+
+def test_the_shipped_configs_name_their_encoder_weights():
+    from waypoint_vln.pretrain.config import load_pretrain_config
+
+    paper = load_pretrain_config("pretrain-paper")
+    for name in PAPER_VARIANTS:
+        m = load_experiment(name).model
+        assert (m.rgb_weights, m.depth_weights) == (f"{paper.out_dir}/rgb.pt", f"{paper.out_dir}/depth.pt")
+    for name in ("il-wpn-dc", "il-hpn-c", "demo"):
+        m = load_experiment(name).model
+        assert (m.rgb_weights, m.depth_weights, m.freeze_encoders) == ("pkg:encoders/compact-rgb.pt", "pkg:encoders/compact-depth.pt", True)

@@ -1,5 +1,5 @@
 # Base of the imitation-learning recipes (il-wpn-dc, il-hpn-c, demo): DAgger from the waypoint
-# expert at CPU scale, compact trainable encoders, 48 px frames (declared once, under model), on
+# expert at CPU scale, compact pretrained frozen encoders, 48 px frames (declared once, under model), on
 # data/standard: 4 rounds of 2000 episodes, 2 epochs each. The recipe behind the IL results in
 # docs/training.md. Each recipe is an overlay (`base: base-il.yaml`) that sets its name, out_dir
 # and action space.
@@ -12,6 +12,11 @@ model:
   encoder: compact
   rgb_size: 48
   depth_size: 48
+  # the compact encoders shipped with the package, pretrained on standard's train scenes
+  # (configs/pretrain/pretrain-compact.yaml; checkpoints/encoders/ in a clone), frozen
+  rgb_weights: pkg:encoders/compact-rgb.pt
+  depth_weights: pkg:encoders/compact-depth.pt
+  freeze_encoders: true
 train:
   algorithm: il
   num_envs: 8

@@ -32,8 +32,10 @@ from waypoint_vln.train.resume import capture_rng, check_resume_config, restore_
 from waypoint_vln.train.scalars import ScalarLogger
 from waypoint_vln.train.signals import StopRequest
 
-RESUME_TOLERATED = ("out_dir", "pretrain.device", "pretrain.torch_threads")
-"""Config keys that may change between a pretraining run and its resumption."""
+RESUME_TOLERATED = ("out_dir", "pretrain.device", "pretrain.torch_threads", "pretrain.epochs", "pretrain.checkpoint_interval")
+"""Config keys that may change between a pretraining run and its resumption: where and how fast
+it runs, and how long (no schedule depends on the epoch count, so a run resumed with more or
+fewer epochs equals one started with that count)."""
 MODALITIES = ("rgb", "depth")
 
 
