@@ -123,7 +123,7 @@ def test_blind_agents_get_an_env_without_rendering(mini_data, monkeypatch):
     split = load_split(mini_data, "val_unseen")
     factory, navigator = builtin_agent("forward")
     runner = _EpisodeRunner(factory, split.episodes[:1], split.scenes_dir, split.ground_truth,
-                            EvalConfig(navigator=navigator, compute_sct=False), None)
+                            EvalConfig(navigator=navigator, compute_sct=False), None, split.benchmark_version)
     assert runner.env.config.render is False
     record = runner.run(str(split.episodes[0].episode_id))
     assert record["metrics"]["path_length"] > 0

@@ -128,6 +128,10 @@ def test_cache_per_episode_and_motion_model(tmp_path, corridor):
     slower = MotionModel("slow", 0.0, 0.2, 3.0, 8.0, 0.5)
     assert minimal_time(sim, episode, slower, FAST, cache_dir=tmp_path) > first
     assert len(list(tmp_path.glob("*.json"))) == 2
+    # the same episode of another benchmark version is planned again, not served from the cache
+    assert minimal_time(sim, episode, MODEL, FAST, cache_dir=tmp_path, benchmark_version="3") == first
+    assert minimal_time(sim, episode, MODEL, FAST, cache_dir=tmp_path) == 1.5
+    assert len(list(tmp_path.glob("*.json"))) == 3
 
 
 def test_convergence_plot(tmp_path, corridor):

@@ -133,7 +133,8 @@ def builtin_agent(name: str, seed: int = 0) -> tuple[Callable[[], Any], str]:
 class _EpisodeRunner:
     """One worker's agent, env, motion model and ground truth."""
 
-    def __init__(self, agent_factory, episodes, scenes_dir, ground_truth, config: EvalConfig, sct_cache):
+    def __init__(self, agent_factory, episodes, scenes_dir, ground_truth, config: EvalConfig, sct_cache,
+                 benchmark_version: str | None):
         self.agent = agent_factory()
         self.actor = AgentActor([self.agent])
         self.episodes = {str(e.episode_id): e for e in episodes}
@@ -142,6 +143,7 @@ class _EpisodeRunner:
         self.model = MotionModel.load(config.robot)
         self.rrt = RRTStarConfig(iterations=config.rrt_iterations, success_distance=config.success_distance)
         self.sct_cache = sct_cache
+        self.benchmark_version = benchmark_version
         env_config = EnvConfig(
             navigator=config.navigator, allow_sliding=config.allow_sliding, rgb_size=config.rgb_size,
             depth_size=config.depth_size, max_waypoint_steps=config.max_waypoint_steps,
@@ -181,7 +183,7 @@ class _EpisodeRunner:
         metrics.update(episode_metrics(trajectory.positions, distances, trajectory.stopped, float(distances[0]),
                                        reference, self.config.success_distance, self.config.dtw_method))
         if self.config.compute_sct:
-            t = minimal_time(sim, episode, self.model, self.rrt, self.sct_cache)
+            t = minimal_time(sim, episode, self.model, self.rrt, self.sct_cache, self.benchmark_version)
             metrics["minimal_time"] = t if math.isfinite(t) else None
             metrics["sct"] = sct(metrics["success"], eet, t)
         return _finite_or_none(metrics)
@@ -374,11 +376,13 @@ def evaluate(
             bar.advance()
 
         if todo and workers == 1:
-            runner = _EpisodeRunner(agent_factory, todo, split.scenes_dir, split.ground_truth, config, sct_cache)
+            runner = _EpisodeRunner(agent_factory, todo, split.scenes_dir, split.ground_truth, config, sct_cache,
+                                    split.benchmark_version)
             for episode_id in todo_ids:
                 finished(_run_episode(runner, episode_id))
         elif todo:
-            init_args = (agent_factory, todo, split.scenes_dir, split.ground_truth, config, sct_cache)
+            init_args = (agent_factory, todo, split.scenes_dir, split.ground_truth, config, sct_cache,
+                         split.benchmark_version)
             context = multiprocessing.get_context("forkserver")
             with context.Pool(min(workers, len(todo)), initializer=_init_worker, initargs=init_args) as pool:
                 for result in pool.imap_unordered(_run_in_worker, todo_ids):

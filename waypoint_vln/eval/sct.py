@@ -480,8 +480,10 @@ def plan_episode(sim, episode, model: MotionModel, config: RRTStarConfig = RRTSt
                              seed_path=sim.geodesic.shortest_path(start, goal))
 
 
-def _cache_key(episode, start: np.ndarray, goal: np.ndarray, model: MotionModel, config: RRTStarConfig) -> dict:
+def _cache_key(episode, start: np.ndarray, goal: np.ndarray, model: MotionModel, config: RRTStarConfig,
+               benchmark_version: str | None) -> dict:
     return {
+        "benchmark_version": benchmark_version,
         "episode_id": str(episode.episode_id),
         "scene_id": episode.scene_id,
         "start": [round(float(v), 4) for v in start],
@@ -493,12 +495,13 @@ def _cache_key(episode, start: np.ndarray, goal: np.ndarray, model: MotionModel,
 
 
 def minimal_time(sim, episode, model: MotionModel, config: RRTStarConfig = RRTStarConfig(),
-                 cache_dir: str | Path | None = None) -> float:
-    """T (seconds) of `episode`, cached on disk per (episode, scene, start/goal, motion model,
-    planner config) as one JSON file `<cache_dir>/<sha1 of the key>.json` (atomic writes, so
-    parallel workers never corrupt it). inf when the goal region is unreachable."""
+                 cache_dir: str | Path | None = None, benchmark_version: str | None = None) -> float:
+    """T (seconds) of `episode`, cached on disk per (benchmark version of its split, episode,
+    scene, start/goal, motion model, planner config) as one JSON file `<cache_dir>/<sha1 of the
+    key>.json` (atomic writes, so parallel workers never corrupt it; a regenerated benchmark of
+    another version never reuses a T). inf when the goal region is unreachable."""
     start, goal = _episode_start_goal(sim, episode)
-    key = _cache_key(episode, start, goal, model, config)
+    key = _cache_key(episode, start, goal, model, config, benchmark_version)
     path = None
     if cache_dir is not None:
         digest = hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
