@@ -325,26 +325,28 @@ class WalkableGrid:
 
     def _follow_surface(self, chains: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(rows, cols, floor) [K, n] of `surface_cells` for chains [K, n, 3] (several levels)."""
+        width = self.shape[1]
         cols = np.floor((chains[..., 0] - self.origin[0]) / self.cell + 0.5).astype(np.int64)
         local = np.floor((chains[..., 2] - self.origin[1]) / self.cell + 0.5).astype(np.int64)
-        inside = (local >= 0) & (local < self.level_rows) & (cols >= 0) & (cols < self.shape[1])
-        r, c = np.clip(local, 0, self.level_rows - 1), np.clip(cols, 0, self.shape[1] - 1)
-        low = self._single_floor[r, c]
+        inside = (local >= 0) & (local < self.level_rows) & (cols >= 0) & (cols < width)
+        column = np.where(inside, local * width + cols, 0)   # flat raster index
+        low = self._single_floor.ravel().take(column)
         single = inside & np.isfinite(low)   # one surface in this column
-        level = self._single_level[r, c]
-        several = inside & self._several_floors[r, c]
+        level = self._single_level.ravel().take(column)
+        several = inside & self._several_floors.ravel().take(column)
         if several.any():   # choose by the height reached: the last single-surface floor before
             n = chains.shape[1]
             last_single = np.maximum.accumulate(np.where(single, np.arange(n), -1), axis=1)
             reference = np.where(last_single >= 0, np.take_along_axis(low, np.maximum(last_single, 0), 1),
                                  chains[:, :1, 1])
-            rs, cs = r[several], c[several]
+            where = column[several]
+            floors = self._level_floor.reshape(self.levels, -1)[:, where]
+            walkable = self._level_walkable.reshape(self.levels, -1)[:, where]
             level = level.copy()
-            level[several] = np.argmin(_level_scores(self._level_floor[:, rs, cs], self._level_walkable[:, rs, cs],
-                                                     reference[several]), axis=0)
-        rows = local + level * self.level_rows
-        floor = np.where(inside, self.floor_y[np.where(inside, rows, 0), c], np.nan)
-        return np.where(inside, rows, -1), np.where(inside, cols, -1), floor
+            level[several] = np.argmin(_level_scores(floors, walkable, reference[several]), axis=0)
+        flat = column + level * (self.level_rows * width)
+        floor = np.where(inside, self.floor_y.ravel().take(flat), np.nan)
+        return np.where(inside, flat // width, -1), np.where(inside, cols, -1), floor
 
     def steps_are_walkable(self, points) -> np.ndarray:
         """bool[..., N] for chains of consecutive points [..., N, 3] at most one cell apart
