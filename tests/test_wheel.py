@@ -73,3 +73,11 @@ def test_the_installed_wheel_runs_outside_the_clone(fresh_venv, tmp_path):
                "print(shipped_configs(), load_experiment('wpn-dc').model.distance, load_experiment('demo').name)")
     out = run([str(fresh_venv / "python"), "-c", shipped], cwd=tmp_path).stdout
     assert "'hpn--'" in out and "'il-wpn-dc'" in out and out.strip().endswith("discrete demo")
+    encoders = ("from waypoint_vln.models.encoders import resolve_weight_path; "
+                "from waypoint_vln.pretrain.weights import SHIPPED_COMPACT_WEIGHTS, read_sidecar; "
+                "from waypoint_vln.train.config import load_experiment; from waypoint_vln.train.builders import build_policy; "
+                "from waypoint_vln.data.episodes import load_split; "
+                "print(resolve_weight_path(SHIPPED_COMPACT_WEIGHTS['rgb']), read_sidecar(SHIPPED_COMPACT_WEIGHTS['depth'])['modality'], "
+                "build_policy(load_experiment('il-wpn-dc').model, load_split('data', 'train', check=False)).config.freeze_encoders)")
+    where, modality, frozen = run([str(fresh_venv / "python"), "-c", encoders], cwd=tmp_path).stdout.split()
+    assert Path(where).is_relative_to(fresh_venv.parent) and (modality, frozen) == ("depth", "True")

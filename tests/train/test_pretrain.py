@@ -163,3 +163,17 @@ def test_the_shipped_compact_encoders_load_with_their_recorded_identity(modality
     assert torch.equal(first, second)
     torch.manual_seed(0)
     assert not torch.equal(first, build_encoders(config, load_pretrained=False)[index](frames))
+
+
+def test_bench_pretrain_probes_every_encoder(tiny_data, tmp_path):
+    from waypoint_vln.bench import pretrain as bench_pretrain
+    from waypoint_vln.models.variants import variant
+    from waypoint_vln.models.wpn import WaypointPolicy
+
+    il = tmp_path / "il.pt"
+    WaypointPolicy(variant("wpn-dc"), torch.zeros(5, 50)).save(il, trainer="il", seed=0)
+    result = bench_pretrain.run(quick=True, data_dir=tiny_data, il_checkpoint=il)
+    for encoder in ("pretrained", "random", "il"):
+        assert 0.0 <= result[f"{encoder}/rgb/room_accuracy"] <= 1.0 and 0.0 <= result[f"{encoder}/depth/object_map"] <= 1.0
+        assert f"{encoder}/rgb/color_map" in result and f"{encoder}/depth/color_map" not in result
+    assert result["fit_frames"] == 2 * 2 * 12 and result["test_frames"] == 1 * 4 * 12 and "il_note" not in result

@@ -1,6 +1,6 @@
 # Compact CPU encoders (48 px; the shape of base-il.yaml's model) pretrained on the train scenes of
 # data/standard: 61 scenes x 160 panoramas x 12 frames = 117,120 labelled frames, 30 epochs
-# (about 12 min on 2 busy cores, one torch thread, 1.4 GB of frames in memory). Run: waypoint-vln pretrain --config pretrain-compact
+# (25 min measured on 2 busy cores, one torch thread, 1.4 GB of frames in memory). Run: waypoint-vln pretrain --config pretrain-compact
 # The shipped pkg:encoders/compact-{rgb,depth}.pt (checkpoints/encoders/ in a clone) came from it.
 name: pretrain-compact
 data_dir: data/standard
