@@ -123,3 +123,20 @@ def test_template_words_are_r2r_words_and_unknown_scene_words_are_reported():
     assert check_vocabulary(make_house()) == []
     house = make_house([_object(3, "zzgadget", "red", 3, 6.0, -3.2)])
     assert check_vocabulary(house) == ["zzgadget"]
+
+
+def test_a_path_that_changes_level_is_told_to_take_the_stairs():
+    house = make_house()
+    flat = plan_route(house, PATH, 0.0)
+    assert not [e for e in flat.events if e.kind == "stairs"]
+    climbing = PATH.copy()
+    climbing[2:, 1] = 1.2  # the east end of the hallway and bedroom B one storey up
+
+    def room_of(points):
+        return np.array([r.id if (r := house.room_at(p[0], p[2])) is not None else -1 for p in points])
+
+    plan = plan_route(house, climbing, 0.0, room_of=room_of)
+    assert [(e.kind, e.direction) for e in plan.events if e.kind == "stairs"] == [("stairs", "up")]
+    texts = [realize(plan, np.random.default_rng(seed)).lower() for seed in range(10)]
+    assert all(any(w in t for w in ("up the stairs", "up the steps", "upstairs", "stairs up", "climb the stairs"))
+               for t in texts)
