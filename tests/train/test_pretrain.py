@@ -12,7 +12,7 @@ import torch
 
 from waypoint_vln.config import ConfigError, load_config
 from waypoint_vln.data.episodes import load_split, write_split
-from waypoint_vln.fileio import DataFileError
+from waypoint_vln.fileio import DataFileError, read_json
 from waypoint_vln.models.wpn import ModelConfig, build_encoders
 from waypoint_vln.pretrain import frames as frames_module
 from waypoint_vln.pretrain.config import PretrainConfig, load_pretrain_config
@@ -86,6 +86,7 @@ def test_weight_files_load_with_their_identity(tiny_data, tmp_path):
     meta = read_sidecar(written["rgb"])
     assert (meta["modality"], meta["seed"], meta["epochs"], meta["benchmark"]["scenes"]) == ("rgb", 0, 2, 2)
     assert meta["benchmark"]["profile"] == "tiny" and meta["model"]["compact_channels"] == [8, 16]
+    assert meta["benchmark"]["benchmark_version"] == read_json(tiny_data / "benchmark.json")["benchmark_version"] is not None
     shape = ModelConfig(**meta["model"])
     rgb, depth = build_encoders(dataclasses.replace(shape, rgb_weights=str(written["rgb"]), depth_weights=str(written["depth"])))
     frames = torch.randint(0, 256, (3, 32, 32, 3), dtype=torch.uint8)

@@ -46,14 +46,15 @@ def _device(name: str) -> torch.device:
 
 
 def benchmark_identity(data_dir: str | Path, scene_ids: list[str]) -> dict:
-    """The data a weight file was pretrained on: data_dir, profile name and benchmark seed (from
-    benchmark.json when present), number and digest of the train scenes."""
+    """The data a weight file was pretrained on: data_dir, benchmark version, profile name and
+    benchmark seed (from benchmark.json when present), number and digest of the train scenes."""
     identity = {"data_dir": str(data_dir), "split": "train", "scenes": len(scene_ids), "scenes_digest": scenes_digest(scene_ids)}
     manifest = Path(data_dir) / "benchmark.json"
     if manifest.is_file():
         info = read_json(manifest)
         profile = info.get("profile")
-        identity.update(profile=profile.get("name") if isinstance(profile, dict) else profile, benchmark_seed=info.get("seed"))
+        identity.update(benchmark_version=info.get("benchmark_version"), benchmark_seed=info.get("seed"),
+                        profile=profile.get("name") if isinstance(profile, dict) else profile)
     return identity
 
 
