@@ -8,7 +8,9 @@ has them, else frozen random ones (`train_encoders` says which; the speed is the
 Fields:
 - `il_samples_per_s`: valid (state, label) samples per second of IL gradient steps (batches of 8
   teacher-forcing episodes, shards read one batch ahead as in training), frozen encoders, shards
-  holding features; `il_samples_per_s_from_scratch`: the same with trainable encoders and frames.
+  holding features; `il_samples_per_s_from_scratch`: the same with trainable encoders and frames;
+  `il_samples_per_cpu_s` (`_from_scratch`): the same samples per second of this process's CPU
+  time (all its threads), a figure that other processes' load barely changes.
 - `il_collect_steps_per_s` (`_from_scratch`): labelled steps per second of the collection round
   (8 envs; frozen: the features are computed there, once per visited state).
 - `il_shard_bytes_per_step` (`_from_scratch`): disk bytes of the written shards per labelled step.
@@ -74,6 +76,15 @@ def _config(data_dir: Path, out_dir: Path, num_envs: int, *overrides: str):
     ])
 
 
+def _warm_scene_caches(cfg) -> None:
+    """Reset one env into every train episode once, so that no timed run builds a scene's
+    walkable-grid cache (written beside the scene on first load)."""
+    (env,) = make_envs(cfg, cfg.train.split, 1)
+    for episode in env.episodes:
+        env.reset(options={"episode_id": episode.episode_id})
+    env.close()
+
+
 def _il(cfg, episodes: int, steps: int, suffix: str) -> dict:
     trainer = ILTrainer(cfg, progress=False)
     envs = make_envs(cfg, cfg.train.split, cfg.train.num_envs)
@@ -86,11 +97,12 @@ def _il(cfg, episodes: int, steps: int, suffix: str) -> dict:
     labelled = sum(r.steps for r in results)
     batches = [paths[i : i + cfg.il.batch_episodes] for i in range(0, len(paths), cfg.il.batch_episodes)]
     trainer.gradient_step(batches[0])  # warm-up
-    samples0, started = trainer.counters["samples"], time.perf_counter()
+    samples0, started, cpu0 = trainer.counters["samples"], time.perf_counter(), time.process_time()
     for batch in trainer.loaded_ahead([batches[i % len(batches)] for i in range(steps)]):
         trainer.update(batch)
-    seconds = time.perf_counter() - started
-    return {f"il_samples_per_s{suffix}": (trainer.counters["samples"] - samples0) / seconds,
+    seconds, cpu_seconds = time.perf_counter() - started, time.process_time() - cpu0
+    samples = trainer.counters["samples"] - samples0
+    return {f"il_samples_per_s{suffix}": samples / seconds, f"il_samples_per_cpu_s{suffix}": samples / cpu_seconds,
             f"il_collect_steps_per_s{suffix}": labelled / collect_s,
             f"il_shard_bytes_per_step{suffix}": sum(p.stat().st_size for p in paths) / labelled}
 
@@ -184,12 +196,13 @@ def run(quick: bool = False) -> dict:
 
 def _measure(quick: bool) -> dict:
     frozen, encoders = frozen_overrides()
-    episodes, il_steps, updates = (8, 3, 1) if quick else (16, 12, 4)
+    episodes, il_steps, updates = (8, 3, 1) if quick else (16, 30, 4)
     with tempfile.TemporaryDirectory(prefix="bench_train_") as tmp:
         data = Path(tmp) / "data"
         generate_benchmark(data, "tiny", seed=0, workers=1)
         result = {"torch_threads": torch.get_num_threads(), "train_encoders": encoders,
                   "load_average_start": os.getloadavg()[0]}
+        _warm_scene_caches(_config(data, Path(tmp) / "warm", 8))
         result.update(_il(_config(data, Path(tmp) / "il", 8, *frozen), episodes, il_steps, ""))
         result.update(_il(_config(data, Path(tmp) / "il_scratch", 8), episodes, il_steps, "_from_scratch"))
         result.update(_ppo(_config(data, Path(tmp) / "ppo", 8, *frozen), updates, ""))
