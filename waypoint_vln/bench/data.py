@@ -9,6 +9,7 @@ glove_matches_vlnce.
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from dataclasses import replace
@@ -23,7 +24,16 @@ from waypoint_vln.fileio import read_json
 
 WORKERS = 2
 QUICK_STANDARD_SCENES = 4
-REAL_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "R2R_VLNCE_v1-3_preprocessed"
+REFERENCE_DATA_ENV = "WAYPOINT_VLN_SHARED_DATA"
+"""Environment variable naming the folder that holds VLN-CE's `R2R_VLNCE_v1-3_preprocessed/` (the
+same variable the `real_data` tests read); without it the real-data fields are left out."""
+
+
+def real_r2r_dir() -> Path | None:
+    """VLN-CE's R2R-CE folder under $WAYPOINT_VLN_SHARED_DATA, or None when unset or absent."""
+    root = os.environ.get(REFERENCE_DATA_ENV)
+    folder = Path(root) / "R2R_VLNCE_v1-3_preprocessed" if root else None
+    return folder if folder is not None and folder.is_dir() else None
 
 
 def _standard_sample(scenes: int):
@@ -37,9 +47,9 @@ def _episodes(summary: dict) -> int:
     return sum(s["episodes"] for s in summary["splits"].values())
 
 
-def _real_checks(out: dict) -> None:
+def _real_checks(out: dict, real_dir: Path) -> None:
     started = time.perf_counter()
-    splits = [load_split(REAL_DIR, s) for s in ("train", "val_seen", "val_unseen", "test")]
+    splits = [load_split(real_dir, s) for s in ("train", "val_seen", "val_unseen", "test")]
     out["real_load_s"] = time.perf_counter() - started
     episodes = [e for s in splits for e in s.episodes]
     out["real_episodes"] = len(episodes)
@@ -51,7 +61,7 @@ def _real_checks(out: dict) -> None:
     started = time.perf_counter()
     matrix = glove_matrix(vocab)
     out["glove_matrix_s"] = time.perf_counter() - started
-    expected = np.asarray(read_json(REAL_DIR / "embeddings.json.gz"), dtype=np.float64)
+    expected = np.asarray(read_json(real_dir / "embeddings.json.gz"), dtype=np.float64)
     out["glove_matches_vlnce"] = bool(np.array_equal(matrix.astype(np.float64), expected))
 
 
@@ -74,6 +84,7 @@ def run(quick: bool = False) -> dict:
     out["standard_episodes_per_s"] = episodes / seconds
     full = PROFILES["standard"]
     out["standard_total_s_estimate"] = seconds * full.scene_count / profile.scene_count
-    if REAL_DIR.is_dir():
-        _real_checks(out)
+    real_dir = real_r2r_dir()
+    if real_dir is not None:
+        _real_checks(out, real_dir)
     return out
