@@ -67,6 +67,15 @@ def _save(fig, path: Path) -> None:
     path.write_bytes(buffer.getvalue())
 
 
+def _finish(fig, ax, path: Path, xlabel: str, ylabel: str, title: str) -> None:
+    """Label a one-panel figure (axes, title, legend) and save it as PNG at `path`."""
+    ax.set_xlabel(xlabel, fontsize=8)
+    ax.set_ylabel(ylabel, fontsize=8)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    _save(fig, path)
+
+
 def _grouped_bars(ax, labels, values_by_run: dict[str, list[float]], counts_by_run: dict[str, list[int]] | None = None) -> None:
     names = list(values_by_run)
     width = 0.8 / max(len(names), 1)
@@ -111,19 +120,14 @@ def plot_ne_histogram(runs: Runs, path: Path, success_distance: float = SUCCESS_
               for n, rs in runs.items()}
     if not any(len(e) for e in errors.values()):
         return None
-    plt = _figure()
-    fig, ax = plt.subplots(figsize=FIGSIZE)
+    fig, ax = _figure().subplots(figsize=FIGSIZE)
     edges = np.arange(0.0, NE_MAX_M + NE_BIN_M, NE_BIN_M)
     for name, e in errors.items():
         if len(e):
             ax.hist(np.minimum(e, NE_MAX_M - 1e-6), bins=edges, weights=np.full(len(e), 100.0 / len(e)),
                     histtype="step", linewidth=1.8, label=name)
     ax.axvline(success_distance, color="#d62728", linestyle="--", linewidth=1, label=f"success radius {success_distance:g} m")
-    ax.set_xlabel(f"navigation error NE (m; last bin: >= {NE_MAX_M - NE_BIN_M:g})", fontsize=8)
-    ax.set_ylabel("% of episodes", fontsize=8)
-    ax.set_title("NE histogram", fontsize=9)
-    ax.legend(fontsize=7)
-    _save(fig, path)
+    _finish(fig, ax, path, f"navigation error NE (m; last bin: >= {NE_MAX_M - NE_BIN_M:g})", "% of episodes", "NE histogram")
     return (f"Navigation error NE (geodesic distance from the final position to the goal, m) in {NE_BIN_M:g} m bins, "
             f"in % of the run's episodes; errors of {NE_MAX_M - NE_BIN_M:g} m or more fall in the last bin. The dashed "
             "line is the success radius.")
@@ -139,14 +143,9 @@ def plot_speed_histogram(runs: Runs, path: Path) -> str | None:
     for name, s in speeds.items():
         which = np.digitize(s, edges[1:-1])
         values[name] = [100.0 * np.count_nonzero(which == b) / max(len(s), 1) for b in range(len(labels))]
-    plt = _figure()
-    fig, ax = plt.subplots(figsize=FIGSIZE)
+    fig, ax = _figure().subplots(figsize=FIGSIZE)
     _grouped_bars(ax, labels, values)
-    ax.set_xlabel("execution speed TL / EET (cm/s)", fontsize=8)
-    ax.set_ylabel("% of episodes", fontsize=8)
-    ax.set_title("Execution speed", fontsize=9)
-    ax.legend(fontsize=7)
-    _save(fig, path)
+    _finish(fig, ax, path, "execution speed TL / EET (cm/s)", "% of episodes", "Execution speed")
     return ("Execution speed TL / EET (trajectory length over estimated execution time, cm/s) in the paper's bins "
             "(5.0-6.5 ... 11.0-12.5 cm/s, plus below 5.0 and from 12.5), in % of the episodes with EET > 0.")
 
@@ -155,8 +154,7 @@ def plot_waypoint_distance_by_phase(runs: Runs, path: Path) -> str | None:
     phases = {n: phase_distances(rs, PHASES) for n, rs in runs.items()}
     if not any(any(p) for p in phases.values()):
         return None
-    plt = _figure()
-    fig, ax = plt.subplots(figsize=FIGSIZE)
+    fig, ax = _figure().subplots(figsize=FIGSIZE)
     x = np.arange(1, PHASES + 1)
     for name, groups in phases.items():
         if not any(groups):
@@ -165,11 +163,7 @@ def plot_waypoint_distance_by_phase(runs: Runs, path: Path) -> str | None:
         sd = [float(np.std(g)) if g else np.nan for g in groups]
         ax.errorbar(x, mean, yerr=sd, marker="o", capsize=3, label=name)
     ax.set_xticks(x, [f"Q{i}" for i in x])
-    ax.set_xlabel("episode phase (quarter of the episode's waypoints)", fontsize=8)
-    ax.set_ylabel("waypoint distance r (m)", fontsize=8)
-    ax.set_title("Waypoint distance by episode phase", fontsize=9)
-    ax.legend(fontsize=7)
-    _save(fig, path)
+    _finish(fig, ax, path, "episode phase (quarter of the episode's waypoints)", "waypoint distance r (m)", "Waypoint distance by episode phase")
     return ("Mean predicted waypoint distance r (m) in each quarter of an episode (waypoint k of K, counted from 0, "
             "falls in quarter floor(4k / K) + 1); bars: +- one standard deviation.")
 
@@ -180,8 +174,7 @@ def plot_eet_vs_t(runs: Runs, path: Path) -> str | None:
              for n, rs in runs.items()}
     if not any(len(p) for p in pairs.values()):
         return None
-    plt = _figure()
-    fig, ax = plt.subplots(figsize=(FIGSIZE[1] * 1.3, FIGSIZE[1] * 1.3))
+    fig, ax = _figure().subplots(figsize=(FIGSIZE[1] * 1.3, FIGSIZE[1] * 1.3))
     right = max(float(p[:, 0].max()) for p in pairs.values() if len(p)) * 1.1
     top = max(float(p[:, 1].max()) for p in pairs.values() if len(p)) * 1.05
     ax.plot([0, min(right, top)], [0, min(right, top)], color="grey", linewidth=1, linestyle="--", label="EET = T")
@@ -190,11 +183,7 @@ def plot_eet_vs_t(runs: Runs, path: Path) -> str | None:
             ax.scatter(p[:, 0], p[:, 1], s=10, alpha=0.7, label=name)
     ax.set_xlim(0, right)
     ax.set_ylim(0, max(top, right))
-    ax.set_xlabel("T, RRT* minimal time (s)", fontsize=8)
-    ax.set_ylabel("EET (s)", fontsize=8)
-    ax.set_title("EET vs T", fontsize=9)
-    ax.legend(fontsize=7)
-    _save(fig, path)
+    _finish(fig, ax, path, "T, RRT* minimal time (s)", "EET (s)", "EET vs T")
     return ("Each episode's estimated execution time EET against the minimal time T found by RRT* under the same "
             "motion model (s); points above the diagonal took longer than the fastest plan.")
 
