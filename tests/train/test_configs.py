@@ -37,7 +37,7 @@ def test_the_clone_s_configs_folder_is_the_shipped_one():
 @pytest.mark.parametrize("path", [p for p in CONFIGS if p.stem not in BASES], ids=lambda p: p.stem)
 def test_config_loads(path):
     cfg = load_config(ExperimentConfig, path)
-    stem = path.stem.removeprefix("il-")
+    stem = path.stem.removeprefix("il-").removeprefix("ppo-")
     if stem != "demo":
         assert variant_name(cfg.model) == stem
         assert cfg.train.algorithm == ("il" if path.stem.startswith("il-") else "ppo")
@@ -74,6 +74,15 @@ def test_il_recipes(name, distance, offset):
     assert (cfg.train.num_envs, cfg.train.eval_episodes, cfg.train.eval_interval, cfg.train.checkpoint_interval) == (8, 200, 2, 1)
     il = cfg.il
     assert (il.mode, il.iterations, il.episodes_per_iteration, il.epochs_per_iteration, il.batch_episodes, il.lr) == ("dagger", 4, 2000, 2, 8, 1e-3)
+
+
+@pytest.mark.parametrize("name", ["ppo-wpn-dc", "ppo-hpn-c"])
+def test_ppo_fine_tuning_recipes_start_from_the_shipped_il_agent_of_their_il_recipe(name):
+    cfg, il = load_experiment(name), load_experiment(name.replace("ppo-", "il-"))
+    assert cfg.model == il.model   # the IL checkpoint's weights fit
+    assert cfg.train.init_checkpoint == f"pkg:agents/{name.removeprefix('ppo-')}-il.pt"
+    assert (cfg.train.algorithm, cfg.train.num_envs, cfg.env.frames_after_stop, cfg.data_dir) == ("ppo", 8, False, "data/standard")
+    assert (cfg.ppo.num_updates, cfg.ppo.rollout_steps, cfg.ppo.lr, cfg.ppo.entropy_coef) == (2000, 16, 2e-4, 0.1)
 
 
 def test_demo_recipe():

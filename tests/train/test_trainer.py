@@ -50,6 +50,13 @@ def test_ppo_starts_from_an_il_checkpoint_but_resumes_only_its_own(tiny_data, tm
         PPORun(ppo_cfg, progress=False).run(resume=True)
 
 
+def test_init_checkpoint_names_a_shipped_agent_with_pkg(tiny_data, tmp_path):
+    from waypoint_vln.models.encoders import SHIPPED_WEIGHTS_DIR
+
+    with pytest.raises(FileNotFoundError, match=f"{SHIPPED_WEIGHTS_DIR / 'agents' / 'no-such-agent.pt'}: checkpoint not found"):
+        ILTrainer(small_config(tiny_data, tmp_path / "a", "train.init_checkpoint=pkg:agents/no-such-agent.pt"), progress=False)
+
+
 def test_init_checkpoint_of_another_architecture_is_a_one_line_error(tiny_data, tmp_path):
     other = ILTrainer(small_config(tiny_data, tmp_path / "a", "model.hidden_size=24"), progress=False).save("a.pt")
     with pytest.raises(DataFileError, match=r"a\.pt: its weights do not fit this model config"):

@@ -46,7 +46,8 @@ class TrainConfig:
     adam_eps: float = 1e-5
     """Adam epsilon (both trainers)."""
     init_checkpoint: str = ""
-    """Initialise the model weights from this checkpoint (e.g. IL before PPO fine-tuning); '' = scratch."""
+    """Initialise the model weights from this checkpoint (e.g. IL before PPO fine-tuning): a path, or
+    `pkg:agents/NAME.pt` for a shipped agent; '' = scratch."""
     device: str = "cpu"
     """`cpu`, `cuda` or `auto` (cuda when available); DD-PPO ranks use cuda:<local rank>."""
     torch_threads: int = 1

@@ -29,6 +29,7 @@ from waypoint_vln.data.episodes import Split, load_split
 from waypoint_vln.env.base import EVAL_ALLOW_SLIDING
 from waypoint_vln.fileio import DataFileError, atomic_write_text, read_json
 from waypoint_vln.models.checkpoint import Checkpoint
+from waypoint_vln.models.encoders import resolve_weight_path
 from waypoint_vln.models.wpn import WaypointPolicy
 from waypoint_vln.progress import ProgressBar
 from waypoint_vln.train.builders import build_policy, make_envs, resolve_out_dir
@@ -104,7 +105,7 @@ class Trainer(ABC):
         self.policy = build_policy(cfg.model, self.train_split).to(ctx.device)
         if cfg.train.init_checkpoint:
             source = cfg.train.init_checkpoint
-            self.policy.load_weights(Checkpoint.read(source), source)
+            self.policy.load_weights(Checkpoint.read(resolve_weight_path(source)), source)
         self.logger = ScalarLogger(self.out_dir, enabled=ctx.is_main)
         self.best: dict[str, float] = {"spl": -1.0, "success": 0.0, "step": -1}
         self._eval_envs: list | None = None
