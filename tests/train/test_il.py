@@ -23,6 +23,7 @@ from waypoint_vln.train.il import (
     il_loss,
     label_batch,
     load_sequences,
+    read_shard,
     to_model_space,
     write_shard,
 )
@@ -189,6 +190,11 @@ def test_expert_labels_reach_goal_wpn_dc_val_unseen(tiny_data, tmp_path):
     paths = collect_round(cfg, envs, policy, 0, tmp_path / "data", torch.device("cpu"), results.append)
     assert len(paths) == len(results) == 9
     assert all(r.success == 1.0 for r in results)
+    # the steps went to the shards; the results a round keeps do not hold them (memory)
+    assert all(r.payload == [] for r in results)
+    steps = {r.episode_id: r.steps for r in results}
+    shards = [read_shard(p) for p in paths]
+    assert all(shard["prev_action"].shape[0] == steps[shard["episode_id"]] for shard in shards)
 
 
 def _params(trainer: ILTrainer) -> list[torch.Tensor]:

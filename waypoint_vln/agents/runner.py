@@ -11,7 +11,7 @@ batch through `agents.policy.PolicyActor`.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 from waypoint_vln.task import spl
@@ -67,11 +67,16 @@ def run_episodes(
     max_steps: int | None = None,
     on_episode: Callable[[EpisodeResult], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
+    keep_payloads: bool = True,
 ) -> list[EpisodeResult]:
     """Play every episode of `episode_ids` once; returns their results in completion order.
 
     `max_steps` cuts an episode (counted as truncated) before the env's own limit. When
     `should_stop()` turns true the run is abandoned (unfinished episodes are dropped).
+    `on_episode(result)` sees each result as it finishes, with its payload; with `keep_payloads`
+    False only it does: the returned results carry an empty payload, so a caller that consumes
+    each payload at once (IL collection writes it to a shard) does not hold every episode's
+    steps in memory until the last one ends.
     """
     queue = list(episode_ids)[::-1]
     n = len(envs)
@@ -110,8 +115,8 @@ def run_episodes(
                     distance_to_goal=float(info["distance_to_goal"]), path_length=tl, steps=steps[i],
                     truncated=not terminated, payload=payloads[i], trajectory=trajectory,
                 )
-                results.append(result)
                 if on_episode is not None:
                     on_episode(result)
+                results.append(result if keep_payloads else replace(result, payload=[]))
                 start(i)
     return results

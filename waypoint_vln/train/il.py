@@ -491,7 +491,8 @@ def collect_round(cfg: ExperimentConfig, envs: list, policy: PolicyBase, round_i
                   should_stop: Callable[[], bool] | None = None) -> list[Path]:
     """Roll out the expert/policy mixture of round `round_index` and write one shard per episode
     (a stopped round writes the episodes it finished); the shards store feature maps when
-    `stores_features(cfg)`."""
+    `stores_features(cfg)`. `on_episode` gets each finished episode's result without its payload
+    (the steps are in its shard): memory does not grow with the round's episodes."""
     beta = round_beta(cfg, round_index)
     coins = seeding.rng(cfg.seed, seeding.RunStream.DAGGER_COINS, round_index)
     generator = torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, seeding.TorchStream.DAGGER_ACTIONS, round_index))
@@ -508,11 +509,12 @@ def collect_round(cfg: ExperimentConfig, envs: list, policy: PolicyBase, round_i
         paths.append(write_shard(out_dir / f"{result.episode_id}{SHARD_SUFFIX}", result, instruction, beta, fingerprint,
                                  cfg.model.action_space))
         if on_episode is not None:
-            on_episode(result)
+            on_episode(dataclasses.replace(result, payload=[]))
 
     policy.eval()
     try:
-        run_episodes(envs, ids, actor, max_steps=cfg.il.max_steps, on_episode=finished, should_stop=should_stop)
+        run_episodes(envs, ids, actor, max_steps=cfg.il.max_steps, on_episode=finished, should_stop=should_stop,
+                     keep_payloads=False)
     finally:
         policy.train()
     return sorted(paths)
