@@ -126,8 +126,7 @@ def test_split_evaluates_one_of_the_manifests_splits(reproduced, tmp_path):
     assert_clean_error(invoke("reproduce", "--manifest", manifest, "--out", out, "--split", "test"), "--split test", "val_seen")
 
 def test_the_fit_check_evaluates_a_train_sample_without_sct(reproduced, tiny_dir):
-    from waypoint_vln.data.episodes import load_split
-    from waypoint_vln.eval.evaluator import spread_sample
+    from waypoint_vln.data.episodes import load_split, spread_sample
 
     _, out, page, _, output = reproduced
     folder = out / "wpn-cc-cn-seed0" / f"train-sample{EPISODES}"      # the sample, at most --episodes

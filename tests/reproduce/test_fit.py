@@ -13,7 +13,8 @@ import yaml
 
 from waypoint_vln.builtin.benchmark import STOREY_APART
 from waypoint_vln.config import ConfigError
-from waypoint_vln.eval.evaluator import select_episodes, spread_sample
+from waypoint_vln.data.episodes import spread_sample
+from waypoint_vln.eval.evaluator import select_episodes
 from waypoint_vln.reproduce.breakdown import Breakdown, failure_breakdown
 from waypoint_vln.reproduce.manifest import Fit, load_manifest
 from waypoint_vln.reproduce.paper import PaperNumbers

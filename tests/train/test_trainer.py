@@ -61,3 +61,16 @@ def test_init_checkpoint_of_another_architecture_is_a_one_line_error(tiny_data, 
     other = ILTrainer(small_config(tiny_data, tmp_path / "a", "model.hidden_size=24"), progress=False).save("a.pt")
     with pytest.raises(DataFileError, match=r"a\.pt: its weights do not fit this model config"):
         ILTrainer(small_config(tiny_data, tmp_path / "b", f"train.init_checkpoint={other}"), progress=False)
+
+
+def test_periodic_evaluation_plays_episodes_spread_over_the_eval_split_s_scenes(tiny_data, tmp_path, monkeypatch):
+    from waypoint_vln.data.episodes import load_split, spread_sample
+    from waypoint_vln.train import trainer as trainer_module
+
+    played = []
+    monkeypatch.setattr(trainer_module, "evaluate_policy", lambda policy, envs, ids, device: played.extend(ids) or {"spl": 0.0})
+    ILTrainer(small_config(tiny_data, tmp_path, "train.eval_split=val_seen", "train.eval_episodes=3"), progress=False).evaluate()
+    episodes = load_split(tiny_data, "val_seen", check=False).episodes
+    assert played == [e.episode_id for e in spread_sample(episodes, 3)]
+    scenes = {e.episode_id: e.scene_id for e in episodes}
+    assert len({scenes[i] for i in played}) == len(set(scenes.values())) > 1   # not the first 3, one scene

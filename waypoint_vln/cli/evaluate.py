@@ -124,14 +124,13 @@ def evaluate_agent(agent, checkpoint, navigator, instruction, data, split, worke
     directory `out`; returns the summary. `waypoint-vln reproduce` evaluates through it too."""
     import os
 
-    from waypoint_vln.data.episodes import load_split
+    from waypoint_vln.data.episodes import load_split, spread_sample
     from waypoint_vln.eval.ablation import ablated_split, actor_instruction
     from waypoint_vln.eval.evaluator import (
         EvalConfig,
         builtin_agent,
         check_benchmark_version,
         evaluate,
-        spread_sample,
     )
 
     if checkpoint is not None:

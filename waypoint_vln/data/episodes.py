@@ -14,7 +14,7 @@ Errors are `EpisodeFormatError`s that name the file, the episode id and the fiel
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -491,3 +491,20 @@ def write_split(data_dir: str | Path, split: str, episodes: list[Episode], vocab
     if ground_truth is None:
         return episodes_path, None
     return episodes_path, write_ground_truth(gt_path, ground_truth)
+
+
+def spread_sample(episodes: Sequence, k: int) -> list:
+    """`k` of `episodes` spread over their scenes, without randomness: the episodes grouped by
+    scene (scenes in order of first appearance, each scene's episodes in their order) are cut into
+    `k` equal stretches and the middle episode of each is taken. A scene with m of the n episodes
+    gives m * k / n of them, rounded either way, so every scene with at least n / k episodes is in
+    the sample. Returned in the order of `episodes`; all of them when k >= n; ValueError for k < 1."""
+    if k < 1:
+        raise ValueError(f"sample of {k} episodes: must be >= 1")
+    by_scene: dict[str, list[int]] = {}
+    for i, episode in enumerate(episodes):
+        by_scene.setdefault(episode.scene_id, []).append(i)
+    grouped = [i for indices in by_scene.values() for i in indices]
+    n = len(grouped)
+    chosen = set(grouped) if k >= n else {grouped[(2 * j + 1) * n // (2 * k)] for j in range(k)}
+    return [e for i, e in enumerate(episodes) if i in chosen]

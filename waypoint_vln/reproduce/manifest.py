@@ -36,7 +36,7 @@ navigator, the first entry listed without a trainer.
 `ablations` and `fit` name an agent entry by variant, navigator and seed: the first one listed
 with those and no trainer (`Manifest.agent_entry`). `fit` evaluates it on `episodes` episodes of
 `split` (`train`, `val_seen` or `val_unseen`: a split with goals) spread over the split's scenes
-(`eval.evaluator.spread_sample`: deterministic, no seed), without T / SCT, for the page's
+(`data.episodes.spread_sample`: deterministic, no seed), without T / SCT, for the page's
 section on what limits the agent; without `fit` there is no such section.
 """
 

@@ -3,7 +3,7 @@ instruction, reused when it is finished.
 
 Layout under the output folder: `<entry.key>/<split>` (the agent as trained),
 `<entry.key>/<split>-<instruction>` (an instruction ablation) and `<entry.key>/<split>-sample<K>`
-(the manifest's `fit` check: K episodes spread over the split's scenes, `eval.evaluator.spread_sample`,
+(the manifest's `fit` check: K episodes spread over the split's scenes, `data.episodes.spread_sample`,
 without T / SCT), each an ordinary run directory (docs/metrics.md) plus `reproduce.json`, the
 `RunKey` it was made for. A run is reused as it is when its `run.json` says complete and its key
 is the same (same checkpoint bytes, navigator, instruction, data and its split file's bytes,

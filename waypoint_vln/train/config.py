@@ -36,7 +36,8 @@ class TrainConfig:
     eval_split: str = "val_unseen"
     """Split of the periodic evaluation; the best checkpoint by its SPL is kept."""
     eval_episodes: int = 0
-    """Episodes of `eval_split` per periodic evaluation; 0 = all."""
+    """Episodes of `eval_split` per periodic evaluation, spread over its scenes
+    (`data.episodes.spread_sample`: the split's first episodes are often all of one scene); 0 = all."""
     eval_interval: int = 50
     """Updates (PPO) or epochs / DAgger iterations (IL) between evaluations; 0 = only at the end."""
     checkpoint_interval: int = 50

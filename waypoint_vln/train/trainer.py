@@ -25,7 +25,7 @@ from waypoint_vln import seeding
 from waypoint_vln.agents.policy import PolicyActor
 from waypoint_vln.agents.runner import run_episodes
 from waypoint_vln.config import ConfigError, to_dict, to_yaml
-from waypoint_vln.data.episodes import Split, load_split
+from waypoint_vln.data.episodes import Split, load_split, spread_sample
 from waypoint_vln.env.base import EVAL_ALLOW_SLIDING
 from waypoint_vln.fileio import DataFileError, atomic_write_text, read_json
 from waypoint_vln.models.checkpoint import Checkpoint
@@ -186,14 +186,15 @@ class Trainer(ABC):
 
     # ---- evaluation
     def evaluate(self) -> dict[str, float]:
-        """Mode of every distribution on `train.eval_split` (its first `train.eval_episodes`, all
-        when 0), sliding on (`EVAL_ALLOW_SLIDING`); the eval envs are built once and kept."""
+        """Mode of every distribution on `train.eval_split` (`train.eval_episodes` of it spread over
+        its scenes, `data.episodes.spread_sample`; all when 0), sliding on (`EVAL_ALLOW_SLIDING`);
+        the eval envs are built once and kept."""
         if self._eval_envs is None:
             self._eval_envs = make_envs(self.cfg, self.cfg.train.eval_split, self.cfg.train.num_envs, sliding=EVAL_ALLOW_SLIDING)
-        ids = [e.episode_id for e in self._eval_envs[0].episodes]
+        episodes = self._eval_envs[0].episodes
         if self.cfg.train.eval_episodes > 0:
-            ids = ids[: self.cfg.train.eval_episodes]
-        return evaluate_policy(self.policy, self._eval_envs, ids, self.device)
+            episodes = spread_sample(episodes, self.cfg.train.eval_episodes)
+        return evaluate_policy(self.policy, self._eval_envs, [e.episode_id for e in episodes], self.device)
 
     def evaluate_and_keep_best(self) -> None:
         """Rank 0 evaluates, logs and keeps `best.pt` on a new best SPL; the others wait."""
