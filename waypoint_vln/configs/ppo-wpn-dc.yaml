@@ -3,6 +3,8 @@
 # 3.5), early stopping by val_unseen SPL (the best of the periodic evaluations is kept as best.pt).
 # The model is the IL recipe's (il-wpn-dc.yaml: compact frozen encoders, 48 px); the weights start
 # from the shipped IL agent. 8 envs in one process, 2,000 updates of 16 steps (256k env steps).
+# `wpn-dc-il.pt` ships once a fine-tuned agent replaces `wpn-dc.pt`; until then `wpn-dc.pt` is the
+# IL agent: --set train.init_checkpoint=pkg:agents/wpn-dc.pt (hpn-c likewise).
 # Run: waypoint-vln train --config ppo-wpn-dc   (docs/training.md, "IL then DD-PPO fine-tuning")
 base: il-wpn-dc.yaml
 name: ppo-wpn-dc
