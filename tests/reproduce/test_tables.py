@@ -151,4 +151,15 @@ def test_il_against_ppo_fine_tuning():
     assert "| WPN D/C | 10.00 | 3.00 | 60.0 | 50.0 |" in page                  # Table 1 shows the agent as shipped
     numbers[tuned] = Measured(numbers[tuned].values, "il")
     manifest, outcomes = build(numbers, ablations=())
-    assert "was written by the il trainer, not PPO" in render_results(manifest, outcomes, NO_PAPER, CONTEXT)
+    assert "| val_unseen | no numbers for the PPO agent |" in render_results(manifest, outcomes, NO_PAPER, CONTEXT)
+
+
+def test_ppo_agent_beside_a_shipped_il_agent():
+    """When IL stays the shipped agent, an entry naming `ppo` gives the comparison the other way round."""
+    shipped, tuned = entry("wpn-dc"), AgentEntry("wpn-dc", "pkg:agents/wpn-dc-ppo.pt", "cn", 0, "ppo")
+    numbers = {shipped: Measured(measured(sr=0.30, spl=0.25).values, "il"), tuned: Measured(measured(sr=0.20, spl=0.18).values, "ppo")}
+    manifest, outcomes = build(numbers, ablations=())
+    page = render_results(manifest, outcomes, NO_PAPER, CONTEXT)
+    section = page.split("## What PPO fine-tuning adds over IL")[1]
+    assert "| WPN D/C + CN, seed 0 | val_unseen | IL -> PPO | 30.0 -> 20.0 (-10.0) | 25.0 -> 18.0 (-7.0) |" in section
+    assert "| WPN D/C | 10.00 | 3.00 | 40.0 | 30.0 | 25.0 |" in page         # Table 1 keeps the shipped IL agent

@@ -30,8 +30,10 @@ fit:                           # optional: does the agent fit its training data?
 `cn` / `dn` for waypoint agents, `lowlevel` for low-level ones; `seed` the training seed the
 checkpoint must record (two entries that differ only in seed give the seed spread); `trainer`
 (optional, `il` / `ppo`) the trainer it must record: an entry with a trainer beside the same
-agent without one gives the IL / PPO comparison. The tables show, for each variant and
-navigator, the first entry listed without a trainer.
+agent without one gives the IL / PPO comparison (the entry without a trainer counts as the
+trainer its checkpoint records: the IL agent before its PPO fine-tuning, or the PPO agent beside
+a shipped IL one). The tables show, for each variant and navigator, the first entry listed
+without a trainer.
 
 `ablations` and `fit` name an agent entry by variant, navigator and seed: the first one listed
 with those and no trainer (`Manifest.agent_entry`). `fit` evaluates it on `episodes` episodes of

@@ -359,30 +359,35 @@ STAGE_KEYS = (("success", "SR", "fraction"), ("spl", "SPL", "fraction"), ("dista
 
 
 def stages_section(numbers: Numbers, splits: list[str]) -> list[str]:
-    """IL against PPO fine-tuning: each agent entry with `trainer: il` beside the entry of the same
-    variant, navigator and seed without a trainer, when that one's checkpoint was written by PPO."""
+    """IL against PPO fine-tuning, for each variant, navigator and seed with an agent entry that
+    names a trainer: the measured agent of each trainer side by side, an entry's trainer being the
+    one it names or, without one, the one its checkpoint records (so the shipped agent is either
+    side, whichever trainer wrote it)."""
     rows = []
-    for il in (e for e in numbers.manifest.agents if e.trainer == "il"):
-        tuned = next((e for e in numbers.manifest.agents
-                      if (e.variant, e.navigator, e.seed, e.trainer) == (il.variant, il.navigator, il.seed, "")), None)
-        if tuned is None:
+    groups: dict[tuple[str, str, int], list[AgentEntry]] = {}
+    for entry in numbers.manifest.agents:
+        groups.setdefault((entry.variant, entry.navigator, entry.seed), []).append(entry)
+    for (variant, navigator, seed), entries in groups.items():
+        if not any(e.trainer for e in entries):
             continue
-        label = f"{LABELS[il.variant]} + {NAVIGATOR_LABELS[il.navigator]}, seed {il.seed}"
+        label = f"{LABELS[variant]} + {NAVIGATOR_LABELS[navigator]}, seed {seed}"
         for split in splits:
-            a, b = numbers.outcome(il, split), numbers.outcome(tuned, split)
-            if not (isinstance(a, Measured) and isinstance(b, Measured)):
-                missing = il.key if not isinstance(a, Measured) else tuned.key
-                rows.append(f"| {label} | {split} | no numbers for `{missing}` |" + " - |" * len(STAGE_KEYS))
-            elif b.trainer != "ppo":
-                rows.append(f"| {label} | {split} | `{tuned.key}` was written by the {b.trainer or 'unknown'} trainer, "
-                            "not PPO |" + " - |" * len(STAGE_KEYS))
-            else:
-                cells = []
-                for key, _, unit in STAGE_KEYS:
-                    x, y = metric(a, key), metric(b, key)
-                    delta = "-" if x is None or y is None else (f"{100 * (y - x):+.1f}" if unit == "fraction" else f"{y - x:+.2f}")
-                    cells.append(f"{_cell(x, unit)} -> {_cell(y, unit)} ({delta})")
-                rows.append(f"| {label} | {split} | IL -> PPO | " + " | ".join(cells) + " |")
+            by_trainer: dict[str, Measured] = {}
+            for entry in entries:
+                outcome = numbers.outcome(entry, split)
+                if isinstance(outcome, Measured):
+                    by_trainer.setdefault(entry.trainer or outcome.trainer, outcome)
+            a, b = by_trainer.get("il"), by_trainer.get("ppo")
+            if a is None or b is None:
+                missing = " and ".join(name for name, o in (("IL", a), ("PPO", b)) if o is None)
+                rows.append(f"| {label} | {split} | no numbers for the {missing} agent |" + " - |" * len(STAGE_KEYS))
+                continue
+            cells = []
+            for key, _, unit in STAGE_KEYS:
+                x, y = metric(a, key), metric(b, key)
+                delta = "-" if x is None or y is None else (f"{100 * (y - x):+.1f}" if unit == "fraction" else f"{y - x:+.2f}")
+                cells.append(f"{_cell(x, unit)} -> {_cell(y, unit)} ({delta})")
+            rows.append(f"| {label} | {split} | IL -> PPO | " + " | ".join(cells) + " |")
     if not rows:
         return []
     head = " | ".join(f"{name} ({'%' if unit == 'fraction' else unit})" for _, name, unit in STAGE_KEYS)
