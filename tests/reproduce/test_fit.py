@@ -46,13 +46,15 @@ def test_the_fit_section_loads_and_names_its_agent_entry(tmp_path):
     manifest = manifest_with(tmp_path, FIT, agents=(ppo, AGENT))
     assert manifest.fit == Fit(**FIT) and manifest.fit_entry() == manifest.agents[1]   # the one without a trainer
     assert manifest.fit.run_name() == "train-sample600" and manifest.fit.run_name(3) == "train-sample3"
+    assert manifest.fit.decision_run_name() == "val_unseen-decisions300" and manifest.fit.decision_run_name(3) == "val_unseen-decisions3"
     assert manifest_with(tmp_path, None).fit is None and manifest_with(tmp_path, None).fit_entry() is None
 
 
 @pytest.mark.parametrize(("change", "field"), [
     ({"split": "test"}, "fit.split"), ({"split": "nowhere"}, "fit.split"), ({"variant": "wpn-xx"}, "fit.variant"),
     ({"episodes": 0}, "fit.episodes"), ({"episodes": -3}, "fit.episodes"), ({"episodes": "many"}, "fit.episodes"),
-    ({"seed": 7}, "fit:"), ({"navigator": "dn"}, "fit:"),
+    ({"seed": 7}, "fit:"), ({"navigator": "dn"}, "fit:"), ({"decision_split": "test"}, "fit.decision_split"),
+    ({"decision_episodes": -1}, "fit.decision_episodes"),
 ])
 def test_a_bad_fit_section_is_a_config_error_naming_the_field(tmp_path, change, field):
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
@@ -166,12 +168,34 @@ def test_a_missing_run_renders_not_measured(tmp_path):
     assert f"| train sample | {UNMEASURED} |" + " - |" * 10 in text
     assert "| val_seen | evaluation failed |" + " - |" * 10 in text
     assert f"Verdict: {UNMEASURED} (no numbers for the train sample run)." in text
-    rows = [line for line in text.splitlines() if line.startswith("| ")]
-    assert len({line.count("|") for line in rows}) == 1                     # every row as wide as the header
+    fit_table, decisions = text.split("### Each decision on the expert's own trajectories")
+    for table in (fit_table, decisions):
+        rows = [line for line in table.splitlines() if line.startswith("| ")]
+        assert len({line.count("|") for line in rows}) == 1                 # every row as wide as its header
+    assert f"| given | {UNMEASURED} |" in decisions and "The instruction changes" not in decisions
     # --episodes 3: the sample of 3 is looked up, not the 600 one
     assert "| train sample | 100 |" in section(tmp_path, {"train-sample3": run(0.2, 0.1, 0.7)}, max_episodes=3)
     assert "Verdict: not measured (no numbers for the val_unseen run)." in section(
         tmp_path, {"train-sample600": run(0.2, 0.1, 0.7)})
+
+
+def test_the_decision_table_gives_both_instructions_and_what_the_instruction_changes(tmp_path):
+    fields = {"episodes": 300, "steps": 1944, "moving_steps": 1500, "frame_accuracy": 0.5, "heading_within_30": 0.85,
+              "median_heading_error_deg": 14.4, "stop_recall": 0.667, "stop_precision": 0.758}
+    given = Measured({**fields, "first_heading_within_30": 0.787})
+    padding = Measured({**fields, "heading_within_30": 0.758, "first_heading_within_30": 0.5, "stop_recall": 0.78,
+                        "stop_precision": 0.565, "median_heading_error_deg": None})
+    table = numbers(tmp_path, {"val_unseen": run(0.3, 0.2, 0.5)})
+    key = table.manifest.fit_entry().key
+    table.outcomes.update({(key, "val_unseen-decisions300", "given"): given, (key, "val_unseen-decisions300", "padding"): padding})
+    text = "\n".join(fit_section(table, None)).split("### Each decision on the expert's own trajectories")[1]
+    assert "| given | 300 | 1944 | 50.0 | 85.0 | 78.7 | 14.4 | 66.7 | 75.8 |" in text
+    assert "| padding | 300 | 1944 | 50.0 | 75.8 | 50.0 | - | 78.0 | 56.5 |" in text
+    assert ("first step's heading within 30 deg by +28.7 points, every moving step's by +9.2, STOP recall by -11.3 "
+            "and STOP precision by +19.3") in text
+    assert "val_unseen-decisions3" in "\n".join(fit_section(table, 3))          # --episodes 3 caps the check too
+    no_check = manifest_with(tmp_path, {**FIT, "decision_episodes": 0})
+    assert "Each decision" not in "\n".join(fit_section(Numbers(no_check, table.outcomes), None))
 
 
 def test_the_page_has_the_section_only_with_a_fit_check(tmp_path):

@@ -23,6 +23,8 @@ fit:                           # optional: does the agent fit its training data?
   seed: 0
   split: train
   episodes: 600
+  decision_split: val_unseen   # its choices on the expert's trajectories (train.decisions)
+  decision_episodes: 300       # 0: no decision check
 ```
 
 `variant` is a paper variant (`models.variants.VARIANTS`) or a low-level baseline (`cma`, ...);
@@ -39,7 +41,10 @@ without a trainer.
 with those and no trainer (`Manifest.agent_entry`). `fit` evaluates it on `episodes` episodes of
 `split` (`train`, `val_seen` or `val_unseen`: a split with goals) spread over the split's scenes
 (`data.episodes.spread_sample`: deterministic, no seed), without T / SCT, for the page's
-section on what limits the agent; without `fit` there is no such section.
+section on what limits the agent; without `fit` there is no such section. A waypoint agent's
+fit check also measures its decision quality (`train.decisions`: each choice on the expert's own
+trajectories, with the instruction and with it replaced by padding) on `decision_episodes`
+episodes of `decision_split` spread over its scenes.
 """
 
 from __future__ import annotations
@@ -128,6 +133,10 @@ class Fit:
     seed: int = 0
     split: str = "train"
     episodes: int = 600
+    decision_split: str = "val_unseen"
+    """Split of the decision-quality check (`train.decisions`; a split with goals)."""
+    decision_episodes: int = 300
+    """Episodes of that check, spread over the split's scenes (`spread_sample`); 0: no check."""
 
     def sample_size(self, max_episodes: int | None = None) -> int:
         """Episodes of the sample: `episodes`, at most `max_episodes` (`reproduce --episodes N`)."""
@@ -137,6 +146,15 @@ class Fit:
         """`sample_run_name` of this sample."""
         return sample_run_name(self.split, self.sample_size(max_episodes))
 
+    def decision_sample_size(self, max_episodes: int | None = None) -> int:
+        """Episodes of the decision check: `decision_episodes`, at most `max_episodes`."""
+        return self.decision_episodes if max_episodes is None else min(self.decision_episodes, max_episodes)
+
+    def decision_run_name(self, max_episodes: int | None = None) -> str:
+        """The decision check's folder below the entry's and its split in the outcomes:
+        `<decision_split>-decisions<episodes>`."""
+        return f"{self.decision_split}-decisions{self.decision_sample_size(max_episodes)}"
+
     def validate(self) -> None:
         if self.variant not in VARIANT_NAMES:
             raise ConfigError(f"fit.variant {self.variant!r}: expected one of {', '.join(VARIANT_NAMES)}")
@@ -144,6 +162,10 @@ class Fit:
             raise ConfigError(f"fit.split {self.split!r}: expected one of {', '.join(FIT_SPLITS)} (a split with goals)")
         if self.episodes < 1:
             raise ConfigError(f"fit.episodes {self.episodes!r}: expected a number of episodes >= 1")
+        if self.decision_split not in FIT_SPLITS:
+            raise ConfigError(f"fit.decision_split {self.decision_split!r}: expected one of {', '.join(FIT_SPLITS)} (a split with goals)")
+        if self.decision_episodes < 0:
+            raise ConfigError(f"fit.decision_episodes {self.decision_episodes!r}: expected a number of episodes >= 0")
 
 
 @dataclass(frozen=True)

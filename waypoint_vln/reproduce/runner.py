@@ -9,7 +9,10 @@ without T / SCT), each an ordinary run directory (docs/metrics.md) plus `reprodu
 is the same (same checkpoint bytes, navigator, instruction, data and its split file's bytes,
 episodes or sample, motion model, RRT* iterations, and the same waypoint-vln version and
 evaluator defaults, `EvalConfig()`, so a changed metric setting is evaluated again); an
-interrupted run with the same key is resumed; any other content is replaced.
+interrupted run with the same key is resumed; any other content is replaced. The fit check's
+decision quality (`train.decisions`) is no run directory but one file,
+`<entry.key>/<split>-decisions<K>/decisions.json`, with its key beside the numbers
+(`measure_decisions`).
 
 Before evaluating, every entry's checkpoint is checked (`entry_problem`): a missing file is
 "not trained", a checkpoint that is not the entry's variant or seed, or was trained on another
@@ -26,12 +29,14 @@ from pathlib import Path
 
 from waypoint_vln import __version__
 from waypoint_vln.cli.evaluate import evaluate_agent
-from waypoint_vln.data.episodes import Split, load_split, split_paths
+from waypoint_vln.data.episodes import Split, load_split, split_paths, spread_sample
 from waypoint_vln.eval.evaluator import EvalConfig, check_benchmark_version
 from waypoint_vln.eval.run_dir import EPISODES_FILE, RUN_FILE, RunDirError, read_episode_log
 from waypoint_vln.fileio import DataFileError, read_json, write_json
 from waypoint_vln.models.checkpoint import Checkpoint
 from waypoint_vln.models.encoders import PACKAGE_WEIGHTS_PREFIX, resolve_weight_path
+from waypoint_vln.models.variants import load_policy
+from waypoint_vln.models.wpn import WaypointPolicy
 from waypoint_vln.pretrain.weights import file_sha256
 from waypoint_vln.reproduce.breakdown import Breakdown, failure_breakdown
 from waypoint_vln.reproduce.manifest import (
@@ -41,8 +46,10 @@ from waypoint_vln.reproduce.manifest import (
     sample_run_name,
 )
 from waypoint_vln.reproduce.shipped import agent_name, read_agent_sidecar
+from waypoint_vln.train.decisions import DECISION_INSTRUCTIONS, decision_quality
 
 KEY_FILE = "reproduce.json"
+DECISIONS_FILE = "decisions.json"
 NOT_TRAINED, NOT_EVALUATED, FAILED = "not trained", "not evaluated", "evaluation failed"
 GIVEN = "given"
 SUMMARY_KEYS = ("path_length", "distance_to_goal", "oracle_success", "success", "spl", "ndtw", "eet",
@@ -203,9 +210,40 @@ def read_measured(folder: str | Path, trainer: str = "", split: Split | None = N
     return Measured(values, trainer, None if split is None else failure_breakdown(records, split))
 
 
+def measure_decisions(manifest: Manifest, entry: AgentEntry, split: Split, out_dir: str | Path,
+                      max_episodes: int | None = None) -> dict[str, Measured]:
+    """The fit check's decision quality of `entry` (`train.decisions`) on its sample of the loaded
+    `split`: {instruction: Measured with the `DecisionQuality` fields}; computed once and kept in
+    `<entry.key>/<decision run name>/decisions.json` with its key (checkpoint and split bytes,
+    episodes, waypoint-vln version), reused while the key is the same. ValueError for an agent
+    that is not a waypoint policy."""
+    fit = manifest.fit
+    episodes = fit.decision_sample_size(max_episodes)
+    path = resolve_weight_path(entry.checkpoint)
+    key = {"checkpoint": entry.checkpoint, "checkpoint_sha256": file_sha256(path), "data": str(manifest.data),
+           "split": split.name, "split_sha256": file_sha256(split_paths(manifest.data, split.name)[0]),
+           "episodes": episodes, "software": __version__, "instructions": list(DECISION_INSTRUCTIONS)}
+    file = Path(out_dir) / entry.key / fit.decision_run_name(max_episodes) / DECISIONS_FILE
+    ckpt = Checkpoint.read(path)
+    kept = read_json(file) if file.is_file() else None
+    if isinstance(kept, dict) and kept.get("key") == key:
+        qualities = kept["qualities"]
+    else:
+        policy = load_policy(path)
+        if not isinstance(policy, WaypointPolicy):
+            raise ValueError(f"{entry.checkpoint}: decision quality needs a waypoint policy, not {policy.architecture}")
+        ids = [e.episode_id for e in spread_sample(split.episodes, episodes)]
+        measured = decision_quality(ckpt.experiment, policy, manifest.data, split.name, ids)
+        qualities = {instruction: {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(q).items()}
+                     for instruction, q in measured.items()}
+        write_json(file, {"key": key, "qualities": qualities}, indent=2)
+    return {instruction: Measured(values, ckpt.trainer) for instruction, values in qualities.items()}
+
+
 def manifest_splits(manifest: Manifest) -> list[str]:
     """Every split the manifest evaluates (its tables', its ablations' and its fit check's)."""
-    fit = [manifest.fit.split] if manifest.fit is not None else []
+    fit = [manifest.fit.split, *([manifest.fit.decision_split] if manifest.fit.decision_episodes else [])] \
+        if manifest.fit is not None else []
     return list(dict.fromkeys([*manifest.splits, *manifest.ablations.splits, *fit]))
 
 
@@ -240,4 +278,21 @@ def run_manifest(manifest: Manifest, splits: dict[str, Split], out_dir: str | Pa
             except (ValueError, OSError) as e:   # bad input of this run: the others still run
                 outcomes[(entry.key, name, instruction)] = NotMeasured(FAILED, " ".join(str(e).split()))
                 report(f"{entry.key} {name} (instruction {instruction}): {FAILED}: {e}")
+        if entry == fitted and manifest.fit.decision_episodes:
+            outcomes.update(_decisions(manifest, entry, splits[manifest.fit.decision_split], out_dir, max_episodes, report))
     return outcomes
+
+
+def _decisions(manifest: Manifest, entry: AgentEntry, split: Split, out_dir: str | Path, max_episodes: int | None,
+               report) -> dict[tuple[str, str, str], Outcome]:
+    """The fit check's decision-quality outcomes, {(entry.key, decision run name, instruction): Outcome}."""
+    name = manifest.fit.decision_run_name(max_episodes)
+    problem = entry_problem(entry, split)
+    if problem is None:
+        report(f"{entry.key} {name} (decision quality) -> {Path(out_dir) / entry.key / name}")
+        try:
+            return {(entry.key, name, i): m for i, m in measure_decisions(manifest, entry, split, out_dir, max_episodes).items()}
+        except (ValueError, OSError) as e:   # bad input: the page says so
+            problem = NotMeasured(FAILED, " ".join(str(e).split()))
+    report(f"{entry.key} {name}: {problem.status}: {problem.reason}")
+    return {(entry.key, name, i): problem for i in DECISION_INSTRUCTIONS}

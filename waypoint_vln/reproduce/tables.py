@@ -501,7 +501,52 @@ def fit_section(numbers: Numbers, max_episodes: int | None) -> list[str]:
              _fit_row(sample_label, sample, "not computed")]
     lines += [_fit_row(split, numbers.outcome(entry, split)) for split in manifest.splits]
     reference = "val_unseen" if "val_unseen" in manifest.splits else manifest.splits[-1]
-    return lines + ["", fit_verdict(sample, reference, numbers.outcome(entry, reference), sample_label), ""]
+    lines += ["", fit_verdict(sample, reference, numbers.outcome(entry, reference), sample_label), ""]
+    return lines + (decisions_table(numbers, entry, max_episodes) if fit.decision_episodes else [])
+
+
+DECISION_COLUMNS = (("frame_accuracy", "Pano choice = expert's (%)"), ("heading_within_30", "heading within 30 deg (%)"),
+                    ("first_heading_within_30", "first step within 30 deg (%)"),
+                    ("median_heading_error_deg", "median heading error (deg)"), ("stop_recall", "STOP recall (%)"),
+                    ("stop_precision", "STOP precision (%)"))
+"""(key, header) of the decision-quality table (`train.decisions.DecisionQuality`)."""
+
+
+def decisions_table(numbers: Numbers, entry: AgentEntry, max_episodes: int | None) -> list[str]:
+    """The fit agent's decision quality on the expert's trajectories, with the instruction and
+    with padding, and the sentence of what the instruction changes."""
+    fit = numbers.manifest.fit
+    name = fit.decision_run_name(max_episodes)
+    lines = ["### Each decision on the expert's own trajectories", "",
+             (f"The same agent fed the observations of the expert's path on {fit.decision_sample_size(max_episodes)} "
+              f"episodes of {fit.decision_split} spread over its scenes (`{name}`; teacher forcing: nothing the agent "
+              "proposes is executed), its most probable action at every step against the expert's: the Pano choice "
+              "(12 frames or STOP) the same; over the steps where both move, the heading (frame + offset) within 30 "
+              "degrees of the expert's, on all of them and on each episode's first step; STOP recall (the expert stops, "
+              "so does the agent) and precision (the agent stops, so does the expert). Each choice is made in the "
+              "expert's state, so errors do not add up along an episode as they do in the tables. Definitions: "
+              "[metrics.md](metrics.md), \"Decision quality\"."), "",
+             "| instruction | episodes | steps | " + " | ".join(h for _, h in DECISION_COLUMNS) + " |",
+             "|---|---|---" + "|---" * len(DECISION_COLUMNS) + "|"]
+    measured = {}
+    for instruction in ("given", "padding"):
+        outcome = numbers.outcome(entry, name, instruction)
+        if not isinstance(outcome, Measured):
+            status = outcome.status if isinstance(outcome, NotMeasured) else UNMEASURED
+            lines.append(f"| {instruction} | {status} |" + " - |" * (len(DECISION_COLUMNS) + 1))
+            continue
+        measured[instruction] = v = outcome.values
+        cells = [f"{v[k]:.1f}" if k.endswith("_deg") and v[k] is not None else _cell(v[k], "fraction")
+                 for k, _ in DECISION_COLUMNS]
+        lines.append(f"| {instruction} | {v['episodes']} | {v['steps']} | " + " | ".join(cells) + " |")
+    if len(measured) == 2:
+        def change(key: str) -> str:
+            a, b = measured["padding"][key], measured["given"][key]
+            return "-" if a is None or b is None else f"{100 * (b - a):+.1f}"
+        lines += ["", (f"The instruction changes the first step's heading within 30 deg by {change('first_heading_within_30')} "
+                       f"points, every moving step's by {change('heading_within_30')}, STOP recall by "
+                       f"{change('stop_recall')} and STOP precision by {change('stop_precision')} (given minus padding).")]
+    return lines + [""]
 
 
 def unmeasured_section(numbers: Numbers) -> list[str]:

@@ -488,15 +488,16 @@ def stores_features(cfg: ExperimentConfig) -> bool:
 
 def collect_round(cfg: ExperimentConfig, envs: list, policy: PolicyBase, round_index: int, data_dir: Path,
                   device: torch.device, on_episode: Callable[[EpisodeResult], None] | None = None,
-                  should_stop: Callable[[], bool] | None = None) -> list[Path]:
+                  should_stop: Callable[[], bool] | None = None, episode_ids: list | None = None) -> list[Path]:
     """Roll out the expert/policy mixture of round `round_index` and write one shard per episode
     (a stopped round writes the episodes it finished); the shards store feature maps when
     `stores_features(cfg)`. `on_episode` gets each finished episode's result without its payload
-    (the steps are in its shard): memory does not grow with the round's episodes."""
+    (the steps are in its shard): memory does not grow with the round's episodes. `episode_ids`:
+    the episodes to play (default: the round's, `episode_ids_for_round`)."""
     beta = round_beta(cfg, round_index)
     coins = seeding.rng(cfg.seed, seeding.RunStream.DAGGER_COINS, round_index)
     generator = torch.Generator().manual_seed(seeding.torch_seed(cfg.seed, seeding.TorchStream.DAGGER_ACTIONS, round_index))
-    ids = episode_ids_for_round(cfg, [e.episode_id for e in envs[0].episodes], round_index)
+    ids = episode_ids if episode_ids is not None else episode_ids_for_round(cfg, [e.episode_id for e in envs[0].episodes], round_index)
     out_dir = data_dir / f"iter{round_index:03d}"
     paths: list[Path] = []
     sampler = PolicyActor(policy, len(envs), deterministic=False, generator=generator, device=device) if beta < 1.0 else None
