@@ -80,7 +80,7 @@ def test_il_recipes(name, distance, offset):
 def test_ppo_fine_tuning_recipes_start_from_the_shipped_il_agent_of_their_il_recipe(name):
     cfg, il = load_experiment(name), load_experiment(name.replace("ppo-", "il-"))
     assert cfg.model == il.model   # the IL checkpoint's weights fit
-    assert cfg.train.init_checkpoint == f"pkg:agents/{name.removeprefix('ppo-')}-il.pt"
+    assert cfg.train.init_checkpoint == f"pkg:agents/{name.removeprefix('ppo-')}.pt"
     assert (cfg.train.algorithm, cfg.train.num_envs, cfg.env.frames_after_stop, cfg.data_dir) == ("ppo", 8, False, "data/standard")
     assert (cfg.ppo.num_updates, cfg.ppo.rollout_steps, cfg.ppo.lr, cfg.ppo.entropy_coef) == (2000, 16, 2e-4, 0.1)
 

@@ -5,7 +5,7 @@ base: ppo-wpn-dc.yaml
 name: ppo-hpn-c
 out_dir: runs/ppo-hpn-c
 train:
-  init_checkpoint: pkg:agents/hpn-c-il.pt
+  init_checkpoint: pkg:agents/hpn-c.pt
 model:
   distance: none
   offset: continuous

@@ -24,10 +24,10 @@ agents:
   - {variant: wpn-cc, checkpoint: pkg:agents/wpn-cc.pt, navigator: dn, seed: 0}
   # Table 3: the low-level cross-modal-attention baseline (VLN-CE's CMA)
   - {variant: cma, checkpoint: pkg:agents/cma.pt, navigator: lowlevel, seed: 0}
-  # IL before DD-PPO fine-tuning: the imitation-learning checkpoints the PPO runs of WPN D/C and
-  # HPN -/C started from (compared when the entries above were written by PPO)
-  - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc-il.pt, navigator: cn, seed: 0, trainer: il}
-  - {variant: hpn-c, checkpoint: pkg:agents/hpn-c-il.pt, navigator: cn, seed: 0, trainer: il}
+  # DD-PPO fine-tuning (ppo-wpn-dc.yaml, ppo-hpn-c.yaml) from the shipped IL agents above: compared
+  # with them in "What PPO fine-tuning adds over IL" (the entries above stay the IL agents)
+  - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc-ppo.pt, navigator: cn, seed: 0, trainer: ppo}
+  - {variant: hpn-c, checkpoint: pkg:agents/hpn-c-ppo.pt, navigator: cn, seed: 0, trainer: ppo}
 ablations:
   variant: wpn-dc
   navigator: cn
