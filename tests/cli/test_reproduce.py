@@ -144,6 +144,20 @@ def test_the_fit_check_evaluates_a_train_sample_without_sct(reproduced, tiny_dir
     assert f"wpn-cc-cn-seed0 train-sample{EPISODES} (instruction given)" in output
 
 
+def test_the_fit_check_measures_decision_quality_once(reproduced):
+    manifest, out, page, _, _ = reproduced
+    file = out / "wpn-cc-cn-seed0" / f"val_unseen-decisions{EPISODES}" / "decisions.json"   # at most --episodes
+    kept = json.loads(file.read_text())
+    assert set(kept["qualities"]) == {"given", "padding"} and kept["key"]["episodes"] == EPISODES
+    assert kept["qualities"]["given"]["episodes"] == EPISODES
+    decisions = page.read_text().split("### Each decision on the expert's own trajectories")[1].split("## ")[0]
+    assert f"| given | {EPISODES} | " in decisions and f"| padding | {EPISODES} | " in decisions
+    assert "The instruction changes the first step's heading" in decisions
+    before = file.stat().st_mtime_ns
+    assert_ok(invoke("reproduce", "--manifest", manifest, "--out", out, "--results", page, "--episodes", EPISODES))
+    assert file.stat().st_mtime_ns == before                                 # same key: reused
+
+
 def test_eval_sample_runs_episodes_spread_over_the_scenes(tiny_dir, tmp_path):
     out = tmp_path / "run"
     assert_ok(invoke("eval", "--agent", "forward", "--data", tiny_dir, "--split", "train", "--sample", 4, "--no-sct",

@@ -233,7 +233,8 @@ def measure_decisions(manifest: Manifest, entry: AgentEntry, split: Split, out_d
         if not isinstance(policy, WaypointPolicy):
             raise ValueError(f"{entry.checkpoint}: decision quality needs a waypoint policy, not {policy.architecture}")
         ids = [e.episode_id for e in spread_sample(split.episodes, episodes)]
-        measured = decision_quality(ckpt.experiment, policy, manifest.data, split.name, ids)
+        experiment = {**ckpt.experiment, "model": ckpt.model_config}   # the envs render what the model reads
+        measured = decision_quality(experiment, policy, manifest.data, split.name, ids)
         qualities = {instruction: {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in asdict(q).items()}
                      for instruction, q in measured.items()}
         write_json(file, {"key": key, "qualities": qualities}, indent=2)
