@@ -453,11 +453,12 @@ def fit_verdict(sample: Outcome | None, split: str, reference: Outcome | None, s
     if train is None or val is None:
         return f"Verdict: {UNMEASURED} (no SR)."
     gap = 100 * (train - val)
-    fits = (f"at most {FIT_GAP_POINTS:g} above): the agent underfits: it fails the episodes it was trained on about "
-            "as often as unseen ones, so what limits it is what it learned, not generalisation"
+    fits = (f"at most {FIT_GAP_POINTS:g} above): the agent underfits: it fails in the houses and on the paths it was "
+            "trained in about as often as in unseen houses, so what limits it is what it learned, not generalisation "
+            "to new houses"
             if gap <= FIT_GAP_POINTS else
-            f"more than {FIT_GAP_POINTS:g} above): the agent overfits: it does better on the episodes it was trained "
-            "on than on unseen ones, so what limits it is generalisation")
+            f"more than {FIT_GAP_POINTS:g} above): the agent overfits: it does better in the houses and on the paths it "
+            "was trained in than in unseen houses, so what limits it is generalisation")
     b = reference.breakdown
     failures = ("" if b is None else
                 f"; on {split}, {_pct(b.never_within)} of the episodes never come within the success radius, "
@@ -483,8 +484,11 @@ def fit_section(numbers: Numbers, max_episodes: int | None) -> list[str]:
              (f"The agent of the tables (`{entry.key}`) on a sample of {fit.sample_size(max_episodes)} episodes of its "
               f"{fit.split} split spread over all the split's scenes (`{fit.run_name(max_episodes)}`: the split grouped by "
               "scene, cut into equal stretches, the middle episode of each; `waypoint-vln eval --sample K`), beside its "
-              "rows on the validation splits. A training-sample SR well above the validation SR means the agent "
-              "overfits; about the same means it does not even fit the episodes it was trained on (it underfits). "
+              "rows on the validation splits. The sample is of the whole split: a DAgger schedule that collects a "
+              "sample of the split each round has visited only some of these episodes, but every house and most "
+              "paths (each path has several instructions). A training-sample SR well above the validation SR means the "
+              "agent overfits to its houses; about the same means it does not even do better where it was trained "
+              "(it underfits). "
               "SCT is not computed for the sample: T needs an RRT* plan per path, many times the cost of running the "
               "agent on the episode ([metrics.md](metrics.md), \"T and SCT\"), so the sample runs without it "
               "(`--no-sct`). "
