@@ -211,3 +211,18 @@ def test_skipping_the_stop_panorama_leaves_the_rollout_unchanged(tiny_data, tmp_
     for name in ("rewards", "log_probs", "values", "masks", "terminated", "truncated", "truncation_values", "rnn_states"):
         assert torch.equal(getattr(full, name), getattr(skipped, name)), name
     assert all(torch.equal(full.observations[k], skipped.observations[k]) for k in full.observations)
+
+
+def test_the_critic_warm_up_trains_the_value_head_alone_then_everything():
+    cfg = PPOConfig(rollout_steps=16, num_mini_batches=2, lr=3e-3, entropy_coef=0.01, max_grad_norm=0.5,
+                    critic_warmup_updates=2)
+    tr = _trainer(0, cfg=cfg)
+    policy_before = {k: v.clone() for k, v in tr.ac.state_dict().items() if not k.startswith("v.")}
+    value_before = tr.ac.v.weight.clone()
+    for _ in range(2):
+        assert tr.train_step()["ppo/critic_only"] == 1.0
+    assert all(torch.equal(tr.ac.state_dict()[k], v) for k, v in policy_before.items())   # the policy unchanged
+    assert not torch.equal(tr.ac.v.weight, value_before)
+    assert all(tr.optimizer.state.get(p) in (None, {}) for p in tr.ac.pi.parameters())    # no Adam state yet
+    assert tr.train_step()["ppo/critic_only"] == 0.0
+    assert not torch.equal(tr.ac.pi.weight, policy_before["pi.weight"])

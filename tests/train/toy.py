@@ -80,6 +80,9 @@ class ToyActorCritic(torch.nn.Module):
     def initial_state(self, n: int) -> torch.Tensor:
         return torch.zeros(n, self.hidden)
 
+    def value_parameters(self):
+        return self.v.parameters()
+
     def batch(self, observations: dict) -> dict:
         return {"x": torch.as_tensor(observations["x"])}
 

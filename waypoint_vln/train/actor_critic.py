@@ -45,6 +45,9 @@ class WaypointActorCritic:
     def parameters(self):
         return self.policy.parameters()
 
+    def value_parameters(self):
+        return self.policy.value_head.parameters()
+
     def initial_state(self, num_envs: int) -> torch.Tensor:
         return self.policy.initial_state(num_envs)
 

@@ -109,6 +109,11 @@ class PPOConfig:
     """DD-PPO: never preempt before this fraction of `rollout_steps` (habitat's rule)."""
     store_features: bool = True
     """With frozen encoders, store encoder features in the rollout instead of images."""
+    critic_warmup_updates: int = 0
+    """Updates at the start of a run (update count below this) that train the value head alone,
+    on the value loss: the policy stays as initialised (`train.init_checkpoint`, e.g. an IL agent,
+    whose value head imitation never trained) while the critic learns its returns, so that the
+    first policy updates follow advantages of a fitted critic. 0: none (the paper, from scratch)."""
 
     def validate(self) -> None:
         if self.rollout_steps < 1 or self.epochs < 1 or self.num_mini_batches < 1:

@@ -59,6 +59,9 @@ class ActorCritic(Protocol):
 
     def parameters(self): ...
 
+    def value_parameters(self):
+        """The value head's parameters (the only ones the critic warm-up trains)."""
+
     def initial_state(self, num_envs: int) -> torch.Tensor:
         """Zero recurrent state [num_envs, ...]."""
 
@@ -207,15 +210,19 @@ class PPOTrainer:
             obs, rnn, masks = self.storage.current()
             next_value = self.ac.value(obs, rnn, masks)
         self.storage.compute_returns(next_value, self.cfg.gamma, self.cfg.tau, self.cfg.normalize_advantage)
+        critic_only = self.update_count < self.cfg.critic_warmup_updates
+        stepped = [p for p in self.ac.value_parameters() if p.requires_grad] if critic_only else self.parameters
         stats = ppo_update(
             self.storage,
             self.ac.evaluate,
-            self.parameters,
+            stepped,
             self.optimizer,
             self.cfg,
             self.generator,
             reduce_gradients=lambda params: all_reduce_gradients(params, self.ctx),
+            critic_only=critic_only,
         )
+        stats["ppo/critic_only"] = float(critic_only)
         self.storage.after_update()
         return mean_over_ranks(stats, self.ctx)
 

@@ -33,8 +33,10 @@ class PolicyEvaluation:
     offset_regulariser: torch.Tensor
 
 
-def ppo_loss(ev: PolicyEvaluation, mb: MiniBatch, cfg: PPOConfig) -> tuple[torch.Tensor, dict[str, float]]:
-    """Total loss and its pieces (floats, for logging) for one mini-batch."""
+def ppo_loss(ev: PolicyEvaluation, mb: MiniBatch, cfg: PPOConfig,
+             critic_only: bool = False) -> tuple[torch.Tensor, dict[str, float]]:
+    """Total loss and its pieces (floats, for logging) for one mini-batch; with `critic_only` the
+    loss is the value term c_v * L_value alone (the pieces are still logged)."""
     ratio = torch.exp(ev.log_probs - mb.old_log_probs)
     surr1 = ratio * mb.advantages
     surr2 = torch.clamp(ratio, 1.0 - cfg.clip, 1.0 + cfg.clip) * mb.advantages
@@ -51,7 +53,9 @@ def ppo_loss(ev: PolicyEvaluation, mb: MiniBatch, cfg: PPOConfig) -> tuple[torch
     entropy_term = sum((coefs[k] * v for k, v in entropy_means.items()), torch.zeros(()))
     offset_loss = ev.offset_regulariser.mean()
 
-    loss = action_loss + cfg.value_loss_coef * value_loss - cfg.entropy_coef * entropy_term + cfg.offset_reg_coef * offset_loss
+    loss = cfg.value_loss_coef * value_loss
+    if not critic_only:
+        loss = action_loss + loss - cfg.entropy_coef * entropy_term + cfg.offset_reg_coef * offset_loss
     with torch.no_grad():
         clip_fraction = ((ratio - 1.0).abs() > cfg.clip).float().mean()
         approx_kl = (mb.old_log_probs - ev.log_probs).mean()
@@ -80,19 +84,27 @@ def ppo_update(
     cfg: PPOConfig,
     generator: torch.Generator,
     reduce_gradients: GradientHook | None = None,
+    critic_only: bool = False,
 ) -> dict[str, float]:
     """`cfg.epochs` passes of `cfg.num_mini_batches` gradient steps; mean stats over all steps.
 
     `reduce_gradients` (DD-PPO) averages gradients across ranks before clipping; every rank
-    takes the same number of steps, so the collective calls match.
+    takes the same number of steps, so the collective calls match. `critic_only` (the critic
+    warm-up, `PPOConfig.critic_warmup_updates`): the loss is the value term and only
+    `parameters` (then the value head's) are stepped; every other parameter of the optimizer has
+    its gradient dropped, so Adam leaves it and its state untouched.
     """
+    stepped = {id(p) for p in parameters}
+    others = [p for group in optimizer.param_groups for p in group["params"] if id(p) not in stepped]
     totals: dict[str, float] = {}
     n = 0
     for _ in range(cfg.epochs):
         for mb in storage.mini_batches(cfg.num_mini_batches, generator):
-            loss, stats = ppo_loss(evaluate(mb), mb, cfg)
+            loss, stats = ppo_loss(evaluate(mb), mb, cfg, critic_only)
             optimizer.zero_grad(set_to_none=False)
             loss.backward()
+            for p in others:
+                p.grad = None
             if reduce_gradients is not None:
                 reduce_gradients(parameters)
             grad_norm = torch.nn.utils.clip_grad_norm_(parameters, cfg.max_grad_norm)
