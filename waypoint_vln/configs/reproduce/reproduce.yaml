@@ -22,8 +22,9 @@ agents:
   # Table 2: the same WPN D/C and WPN C/C checkpoints with the discrete navigator
   - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc.pt, navigator: dn, seed: 0}
   - {variant: wpn-cc, checkpoint: pkg:agents/wpn-cc.pt, navigator: dn, seed: 0}
-  # Table 3: the low-level cross-modal-attention baseline (VLN-CE's CMA)
+  # Table 3: the low-level baselines of VLN-CE, cross-modal attention (CMA) and sequence-to-sequence
   - {variant: cma, checkpoint: pkg:agents/cma.pt, navigator: lowlevel, seed: 0}
+  - {variant: seq2seq, checkpoint: pkg:agents/seq2seq.pt, navigator: lowlevel, seed: 0}
   # DD-PPO fine-tuning (ppo-wpn-dc.yaml, ppo-hpn-c.yaml) from the shipped IL agents above: compared
   # with them in "What PPO fine-tuning adds over IL" (the entries above stay the IL agents)
   - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc-ppo.pt, navigator: cn, seed: 0, trainer: ppo}
