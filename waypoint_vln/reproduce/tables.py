@@ -23,6 +23,7 @@ from waypoint_vln.models.variants import VARIANTS
 from waypoint_vln.reproduce.manifest import LOW_LEVEL_VARIANTS, AgentEntry, Manifest
 from waypoint_vln.reproduce.paper import PAPER_FILE_NAME, PaperNumbers
 from waypoint_vln.reproduce.runner import GIVEN, Measured, NotMeasured, Outcome
+from waypoint_vln.train.decisions import DECISION_INSTRUCTIONS
 
 LABELS = {"wpn-cc": "WPN C/C", "wpn-dc": "WPN D/C", "wpn-dd": "WPN D/D", "wpn-d-": "WPN D/-",
           "hpn-c": "HPN -/C", "hpn--": "HPN -/-", "cma": "CMA (low-level)", "seq2seq": "Seq2Seq (low-level)"}
@@ -533,7 +534,7 @@ def decisions_table(numbers: Numbers, entry: AgentEntry, max_episodes: int | Non
              "| instruction | episodes | steps | " + " | ".join(h for _, h in DECISION_COLUMNS) + " |",
              "|---|---|---" + "|---" * len(DECISION_COLUMNS) + "|"]
     measured = {}
-    for instruction in ("given", "padding"):
+    for instruction in DECISION_INSTRUCTIONS:
         outcome = numbers.outcome(entry, name, instruction)
         if not isinstance(outcome, Measured):
             status = outcome.status if isinstance(outcome, NotMeasured) else UNMEASURED

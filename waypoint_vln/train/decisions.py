@@ -111,9 +111,7 @@ def _score(policy: WaypointPolicy, batch: SequenceBatch, instruction: str) -> De
     moving = valid & ~labels.stop & ~predicted.stop
     error_deg = (torch.remainder(predicted.theta - labels.theta + math.pi, 2 * math.pi) - math.pi).abs() * 180.0 / math.pi
     within = error_deg <= HEADING_TOLERANCE_DEG
-    first = torch.zeros(T, B, dtype=torch.bool)
-    first[0] = True
-    first = first.reshape(-1)
+    first = torch.arange(T * B) < B   # time-major: the first B rows are step 0
     return DecisionQuality(
         episodes=B, steps=int(valid.sum()), moving_steps=int(moving.sum()),
         frame_accuracy=_fraction(out.distribution.pano_logits.argmax(-1) == labels.pano_index, valid),
