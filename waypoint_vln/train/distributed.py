@@ -8,6 +8,7 @@ a world of 1 and never touches torch.distributed, so the same code runs unchange
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass, field
 from datetime import timedelta
 from typing import Any
@@ -129,11 +130,26 @@ def shutdown_distributed(ctx: DistributedContext) -> None:
 
     The barrier keeps rank 0, which hosts the rendezvous store, from tearing the group down while
     another rank still talks to it; destroying the group before exit lets gloo join its threads
-    instead of aborting the process at interpreter shutdown.
+    instead of aborting the process at interpreter shutdown. Rank 0 leaves last: each other rank
+    counts itself out in the store once its group is gone, and rank 0 waits (at most
+    `SHUTDOWN_WAIT_S`) for all of them, so the store outlives every other rank's teardown.
     """
     if ctx.distributed and dist.is_initialized():
         dist.barrier()
+        if ctx.rank != 0:
+            dist.destroy_process_group()
+            ctx.store.add(SHUTDOWN_KEY, 1)
+            return
+        deadline = time.monotonic() + SHUTDOWN_WAIT_S
+        while int(ctx.store.add(SHUTDOWN_KEY, 0)) < ctx.world_size - 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
         dist.destroy_process_group()
+
+
+SHUTDOWN_KEY = "shutdown/left"
+"""Store counter of the ranks other than 0 that have left the process group."""
+SHUTDOWN_WAIT_S = 30.0
+"""How long rank 0 waits for the other ranks to leave before it leaves anyway (seconds)."""
 
 
 class StragglerPreemption:
