@@ -44,6 +44,7 @@ from torch.nn import functional as F
 
 from waypoint_vln.models.attention import Attention
 from waypoint_vln.models.instruction import InstructionEncoder
+from waypoint_vln.models.recurrent import masked_gru
 from waypoint_vln.models.wpn import (
     PREV_ACTION_SIZE,
     ModelConfig,
@@ -223,16 +224,12 @@ class CMAPolicy(LowLevelPolicy):
         instr, instr_mask = inputs.instruction, inputs.instruction_mask
 
         h1, h2 = rnn_states.split(self.config.hidden_size, dim=1)
-        steps = zip(masks.unsqueeze(-1).unbind(0), state_inputs.unbind(0), prev.unbind(0), instr.unbind(0),
-                    instr_mask.unbind(0), rgb_positions.unbind(0), depth_positions.unbind(0), strict=True)
-        hidden_out = []
-        for m, state_input, a, s, s_mask, rgb_pos, depth_pos in steps:
-            h1, h2 = h1 * m, h2 * m
-            h1 = self.state_gru(state_input, h1)
-            s_hat, _ = self.instruction_attention(h1, s, s_mask)
-            v_hat, _ = self.rgb_attention(s_hat, rgb_pos)
-            d_hat, _ = self.depth_attention(s_hat, depth_pos)
-            x = F.relu(self.compress(torch.cat([h1, s_hat, v_hat, d_hat, a], dim=-1)))
-            h2 = self.action_gru(x, h2)
-            hidden_out.append(h2)
-        return torch.cat(hidden_out), torch.cat([h1, h2], dim=1)
+        # The state GRU over all T steps, the attentions for all T * N rows, then the action GRU
+        # (`models.recurrent.masked_gru`).
+        h1_all, h1 = masked_gru(self.state_gru, state_inputs, h1, masks)  # [T*N, H]
+        s_hat, _ = self.instruction_attention(h1_all, instr.flatten(0, 1), instr_mask.flatten(0, 1))
+        v_hat, _ = self.rgb_attention(s_hat, rgb_positions.flatten(0, 1))
+        d_hat, _ = self.depth_attention(s_hat, depth_positions.flatten(0, 1))
+        x = F.relu(self.compress(torch.cat([h1_all, s_hat, v_hat, d_hat, prev.flatten(0, 1)], dim=-1)))
+        hidden, h2 = masked_gru(self.action_gru, x.view(*masks.shape, -1), h2, masks)
+        return hidden, torch.cat([h1, h2], dim=1)

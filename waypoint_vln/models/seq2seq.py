@@ -24,6 +24,7 @@ import torch
 from torch import Tensor, nn
 
 from waypoint_vln.models.cma import LowLevelPolicy, StepInputs
+from waypoint_vln.models.recurrent import masked_gru
 from waypoint_vln.models.wpn import ModelConfig
 
 
@@ -56,8 +57,4 @@ class Seq2SeqPolicy(LowLevelPolicy):
     def _recurrent(self, inputs: StepInputs, rnn_states: Tensor, masks: Tensor) -> tuple[Tensor, Tensor]:
         instruction = instruction_final_state(inputs.instruction, inputs.instruction_mask)
         x = torch.cat([instruction, inputs.depth, inputs.rgb], dim=-1)  # [T, N, Ds + rd + rv]
-        h, hidden_out = rnn_states, []
-        for m, x_t in zip(masks.unsqueeze(-1).unbind(0), x.unbind(0), strict=True):
-            h = self.state_gru(x_t, h * m)
-            hidden_out.append(h)
-        return torch.cat(hidden_out), h
+        return masked_gru(self.state_gru, x, rnn_states, masks)

@@ -49,6 +49,7 @@ from waypoint_vln.models.encoders import (
 )
 from waypoint_vln.models.heads import HEAD_KINDS, ComponentHead
 from waypoint_vln.models.instruction import InstructionEncoder
+from waypoint_vln.models.recurrent import masked_gru
 
 PREV_ACTION_SIZE = 4
 """a_{t-1} = [r (m), sin theta_D, cos theta_D, offset (rad)]."""
@@ -468,8 +469,7 @@ class WaypointPolicy(PolicyBase):
         masks = masks.to(dtype)
 
         tokens = obs["instruction"].reshape(t_len * n, -1)
-        instr, instr_mask = self.instruction_encoder(tokens)
-        instr, instr_mask = instr.view(t_len, n, *instr.shape[1:]), instr_mask.view(t_len, n, -1)
+        instr, instr_mask = self.instruction_encoder(tokens)  # [T*N, L, Ds], [T*N, L]
 
         pooled_rgb, pooled_depth = rgb_maps.mean(dim=(-2, -1)), depth_maps.mean(dim=(-2, -1))  # [T, N, 12, C]
         summary = F.relu(self.rgb_summary(pooled_rgb)).mean(dim=2)
@@ -490,25 +490,17 @@ class WaypointPolicy(PolicyBase):
         ctx = F.relu(self.context(previous.gather(2, chosen).squeeze(2))) * has_prev
         visual_inputs = torch.cat([summary, ctx, prev_actions], dim=-1)  # [T, N, summary + context + 4]
 
-        # Per-step views via unbind (its backward stacks the step gradients once; indexing [t]
-        # would allocate a zero gradient of the full tensor for every step).
-        steps = zip(masks.unsqueeze(-1).unbind(0), visual_inputs.unbind(0), prev_actions.unbind(0), instr.unbind(0),
-                    instr_mask.unbind(0), rgb_positions.unbind(0), depth_positions.unbind(0), angles.unbind(0), strict=True)
-        frames_out, hidden_out = [], []
-        for m, visual_input, prev_action, s, s_mask, rgb_pos, depth_pos, angle in steps:
-            h_vis, h_a = h_vis * m, h_a * m
-            h_vis = self.visual_gru(visual_input, h_vis)
-            s_hat, _ = self.instruction_attention(h_vis, s, s_mask)
-            v_hat, _ = self.rgb_spatial_attention(s_hat, rgb_pos)  # [N, 12, rgb_feature_size]
-            d_hat, _ = self.depth_spatial_attention(s_hat, depth_pos)
-            frames = torch.cat([v_hat, d_hat, angle], dim=-1)  # I_t [N, 12, F]
-            x, _ = self.pano_attention(s_hat, frames)
-            h_a = self.action_gru(torch.cat([x, s_hat, h_vis, prev_action], dim=-1), h_a)
-            frames_out.append(frames)
-            hidden_out.append(h_a)
-
-        frames_all = torch.cat(frames_out)  # [T*N, 12, F]
-        hidden = torch.cat(hidden_out)  # [T*N, H]
+        # Only the two GRUs are recurrent, and neither reads the other's past: the visual-history
+        # GRU runs over all T steps first, then the attentions for all T * N rows at once, then
+        # the action GRU (`models.recurrent.masked_gru`).
+        h_vis_all, h_vis = masked_gru(self.visual_gru, visual_inputs, h_vis, masks)  # [T*N, H]
+        s_hat, _ = self.instruction_attention(h_vis_all, instr, instr_mask)
+        v_hat, _ = self.rgb_spatial_attention(s_hat, rgb_positions.flatten(0, 1))  # [T*N, 12, rgb_feature_size]
+        d_hat, _ = self.depth_spatial_attention(s_hat, depth_positions.flatten(0, 1))
+        frames_all = torch.cat([v_hat, d_hat, angles.flatten(0, 1)], dim=-1)  # I [T*N, 12, F]
+        x, _ = self.pano_attention(s_hat, frames_all)
+        action_inputs = torch.cat([x, s_hat, h_vis_all, prev_actions.flatten(0, 1)], dim=-1)
+        hidden, h_a = masked_gru(self.action_gru, action_inputs.view(t_len, n, -1), h_a, masks)  # [T*N, H]
         frame_logits = torch.einsum("bif,bf->bi", frames_all, self.frame_query(hidden))
         pano_logits = torch.cat([frame_logits, self.stop_logit(hidden)], dim=-1)
         head_in = torch.cat([frames_all, hidden.unsqueeze(1).expand(-1, NUM_FRAMES, -1)], dim=-1)
