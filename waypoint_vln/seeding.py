@@ -24,6 +24,8 @@ class DataStream(IntEnum):
     """Per scene k: the `generate_house` seed."""
     SCENE_PATHS = 4
     """Per scene k: start / goal sampling and split assignment of its paths."""
+    AUGMENT_PATHS = 5
+    """Per train scene k: the paths of `data augment` (root: its `--seed`)."""
 
 
 class RunStream(IntEnum):

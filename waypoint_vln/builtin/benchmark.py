@@ -25,6 +25,7 @@ whatever the number of workers.
 
 from __future__ import annotations
 
+import json
 import math
 import multiprocessing
 import time
@@ -39,7 +40,14 @@ from trimesh.ray.ray_pyembree import RayMeshIntersector
 from waypoint_vln import seeding
 from waypoint_vln.builtin.instructions import check_vocabulary, generate_instructions, resample_path
 from waypoint_vln.builtin.layout import generate_house, storey_count
-from waypoint_vln.data.episodes import Episode, Goal, GroundTruth, Instruction, write_split
+from waypoint_vln.data.episodes import (
+    Episode,
+    Goal,
+    GroundTruth,
+    Instruction,
+    load_split,
+    write_split,
+)
 from waypoint_vln.data.vocab import r2r_vocab
 from waypoint_vln.fileio import write_json
 from waypoint_vln.sim.agent import AgentState, heading_to_quaternion, move_forward
@@ -52,6 +60,8 @@ tests/builtin/test_benchmark_version.py) with every change that changes any gene
 some profile and seed: houses, paths, instructions, ground truth or the file layout."""
 SPLITS = ("train", "val_seen", "val_unseen", "test")
 WITHHELD_SPLIT = "test_withheld"
+AUGMENTED_SPLIT = "train_aug"
+"""`data augment`'s split: the train episodes plus new paths in the train scenes (`augment_benchmark`)."""
 MIN_GEODESIC, MAX_GEODESIC = 5.0, 20.0
 """Geodesic start-goal distance range of an episode, metres."""
 GEODESIC_SCALE = 4.0
@@ -141,7 +151,7 @@ PROFILES = {
 """`standard` mirrors VLN-CE R2R: 61 / 11 / 18 scenes, about 10.6k / 800 / 1.8k / 3.4k instructions."""
 
 
-class BenchmarkError(RuntimeError):
+class BenchmarkError(ValueError):
     """The benchmark cannot be generated as asked (the message says why and what to change)."""
 
 
@@ -341,6 +351,35 @@ def _sample_path(scene, sim, rooms: np.ndarray, landmark_cells: np.ndarray, ends
                       reference_points(path), texts, locations, actions)
 
 
+class _PathSampler:
+    """What `_sample_path` needs of one saved scene (its simulator, room raster, landmark and
+    endpoint cells, visibility test), built once per scene."""
+
+    def __init__(self, scene_file: Path):
+        self.sim = Simulator.from_scene_file(scene_file)
+        self.scene = self.sim.scene
+        self.rooms = _room_raster(self.scene, self.sim.grid)
+        self.landmarks = _landmark_cells(self.scene, self.sim.grid)
+        self.ends = _endpoint_cells(self.sim.grid)
+        self.visible = make_visibility(self.scene.mesh)
+
+    def sample(self, wanted: int, rng, avoid: list[tuple[np.ndarray, np.ndarray]]) -> list[PathRecord]:
+        """Up to `wanted` paths in TRIES_PER_PATH attempts per path; `avoid`: (start, goal) pairs a
+        new path must not repeat (both ends within NEW_PATH_DISTANCE)."""
+        records: list[PathRecord] = []
+        for _ in range(wanted * TRIES_PER_PATH):
+            if len(records) == wanted:
+                break
+            record = _sample_path(self.scene, self.sim, self.rooms, self.landmarks, self.ends, rng, self.visible, avoid)
+            if record is not None:
+                records.append(record)
+        return records
+
+
+def _ends(records: list[PathRecord]) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(np.array(r.start), np.array(r.goal)) for r in records]
+
+
 def generate_scene(out_dir: str, seed: int, k: int, counts: dict[str, int],
                    storeys: int) -> tuple[int, str, dict[str, list[PathRecord]]]:
     """Build scene k (a house of `storeys` storeys), save it under `out_dir/scenes`, and sample
@@ -356,26 +395,13 @@ def generate_scene(out_dir: str, seed: int, k: int, counts: dict[str, int],
     scene_id = scene_id_of(scene.name)
     path = Path(out_dir) / "scenes" / scene_id
     scene.save(path)
-    sim = Simulator.from_scene_file(path)
-    scene = sim.scene
-    rooms = _room_raster(scene, sim.grid)
-    landmarks = _landmark_cells(scene, sim.grid)
-    ends = _endpoint_cells(sim.grid)
-    visible = make_visibility(scene.mesh)
+    sampler = _PathSampler(path)
     rng = seeding.rng(seed, seeding.DataStream.SCENE_PATHS, k)
     out: dict[str, list[PathRecord]] = {}
     taken: list[tuple[np.ndarray, np.ndarray]] = []
     for split, wanted in counts.items():
-        avoid = taken if split == "val_seen" else []
-        records: list[PathRecord] = []
-        for _ in range(wanted * TRIES_PER_PATH):
-            if len(records) == wanted:
-                break
-            record = _sample_path(scene, sim, rooms, landmarks, ends, rng, visible, avoid)
-            if record is not None:
-                records.append(record)
-        taken.extend((np.array(r.start), np.array(r.goal)) for r in records)
-        out[split] = records
+        out[split] = sampler.sample(wanted, rng, taken if split == "val_seen" else [])
+        taken.extend(_ends(out[split]))
     return k, scene_id, out
 
 
@@ -387,7 +413,9 @@ def _generate_scene_star(args) -> tuple[int, str, dict[str, list[PathRecord]]]:
 
 
 def _episodes(split: str, scene_paths: list[tuple[str, list[PathRecord]]], next_trajectory: int,
-              with_goals: bool) -> tuple[list[Episode], dict[str, GroundTruth], int]:
+              with_goals: bool, first_episode_id: int = 1) -> tuple[list[Episode], dict[str, GroundTruth], int]:
+    """The episodes of `scene_paths` (three per path, ids from `first_episode_id`, trajectory ids
+    from `next_trajectory`), their ground truth, and the next free trajectory id."""
     vocab = r2r_vocab()
     episodes: list[Episode] = []
     ground_truth: dict[str, GroundTruth] = {}
@@ -395,7 +423,7 @@ def _episodes(split: str, scene_paths: list[tuple[str, list[PathRecord]]], next_
         for record in records:
             for text in record.instructions:
                 ep = Episode(
-                    episode_id=len(episodes) + 1,
+                    episode_id=first_episode_id + len(episodes),
                     trajectory_id=next_trajectory,
                     scene_id=scene_id,
                     start_position=list(record.start),
@@ -412,6 +440,24 @@ def _episodes(split: str, scene_paths: list[tuple[str, list[PathRecord]]], next_
     return episodes, ground_truth, next_trajectory
 
 
+def _per_scene(work: Callable, jobs: list[tuple], workers: int, progress: Callable[[int, int], None] | None) -> list:
+    """`work(job)` for every job (a scene), in `workers` forked processes when > 1, sorted by
+    the scene index each result starts with; `progress(done, total)` after every scene."""
+    results = []
+    if workers <= 1:
+        for i, job in enumerate(jobs):
+            results.append(work(job))
+            if progress:
+                progress(i + 1, len(jobs))
+    else:
+        with multiprocessing.get_context("fork").Pool(workers) as pool:
+            for i, result in enumerate(pool.imap_unordered(work, jobs)):
+                results.append(result)
+                if progress:
+                    progress(i + 1, len(jobs))
+    return sorted(results, key=lambda r: r[0])
+
+
 def generate_benchmark(out_dir: str | Path, profile: str | Profile = "tiny", seed: int = 0, workers: int = 2,
                        progress: Callable[[int, int], None] | None = None) -> dict:
     """Generate the benchmark into `out_dir` (see the module docstring); returns the summary
@@ -423,19 +469,7 @@ def generate_benchmark(out_dir: str | Path, profile: str | Profile = "tiny", see
     out_dir = Path(out_dir)
     started = time.perf_counter()
     jobs = [(str(out_dir), seed, k, profile.paths_for(k), profile.storeys_for(k)) for k in range(profile.scene_count)]
-    results = []
-    if workers <= 1:
-        for i, job in enumerate(jobs):
-            results.append(_generate_scene_star(job))
-            if progress:
-                progress(i + 1, len(jobs))
-    else:
-        with multiprocessing.get_context("fork").Pool(workers) as pool:
-            for i, result in enumerate(pool.imap_unordered(_generate_scene_star, jobs)):
-                results.append(result)
-                if progress:
-                    progress(i + 1, len(jobs))
-    results.sort(key=lambda r: r[0])
+    results = _per_scene(_generate_scene_star, jobs, workers, progress)
     vocab = r2r_vocab()
     summary: dict = {"benchmark_version": BENCHMARK_VERSION, "profile": asdict(profile), "seed": seed, "splits": {}}
     trajectory = 1
@@ -455,4 +489,69 @@ def generate_benchmark(out_dir: str | Path, profile: str | Profile = "tiny", see
                                     "paths": found, "paths_short": wanted - found}
     summary["seconds"] = time.perf_counter() - started
     write_json(out_dir / "benchmark.json", summary, indent=1)
+    return summary
+
+
+# ---------------------------------------------------------------- augmentation
+
+
+def augment_scene(data_dir: str, seed: int, k: int, scene_id: str, wanted: int,
+                  avoid: list[tuple[list[float], list[float]]]) -> tuple[int, str, list[PathRecord]]:
+    """`wanted` new paths in the saved train scene `scene_id` (index k of the train split's
+    scenes), none repeating a (start, goal) pair of `avoid`: (k, scene_id, paths)."""
+    sampler = _PathSampler(Path(data_dir) / "scenes" / scene_id)
+    rng = seeding.rng(seed, seeding.DataStream.AUGMENT_PATHS, k)
+    return k, scene_id, sampler.sample(wanted, rng, [(np.array(a), np.array(b)) for a, b in avoid])
+
+
+def _augment_scene_star(args) -> tuple[int, str, list[PathRecord]]:
+    return augment_scene(*args)
+
+
+def augment_benchmark(data_dir: str | Path, paths_per_scene: int, seed: int = 0, workers: int = 2,
+                      progress: Callable[[int, int], None] | None = None) -> dict:
+    """Write the split AUGMENTED_SPLIT of a generated benchmark: every `train` episode, then
+    `paths_per_scene` new paths per train scene (three episodes each, sampled like the train
+    paths from the stream (seed, DataStream.AUGMENT_PATHS, k) of train scene k), none within
+    NEW_PATH_DISTANCE at both ends of a train or val_seen path, so val_seen stays new paths in
+    seen houses. The val and test splits and the benchmark version are unchanged: an agent
+    trained on it is evaluated on the same benchmark. Episode and trajectory ids continue after
+    every split's. Returns the summary written to `data_dir/AUGMENTED_SPLIT/augmentation.json`.
+    Raises BenchmarkError when `data_dir` is no built-in benchmark of this version."""
+    data_dir = Path(data_dir)
+    if paths_per_scene < 1:
+        raise BenchmarkError(f"augmentation: paths per scene must be >= 1, got {paths_per_scene}")
+    info_path = data_dir / "benchmark.json"
+    try:
+        info = json.loads(info_path.read_text())
+        train_scenes = list(info["splits"]["train"]["scenes"])
+        version = str(info["benchmark_version"])
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise BenchmarkError(f"{info_path}: not the summary of a built-in benchmark ({e}); "
+                             f"generate one with `waypoint-vln data generate`") from e
+    if version != BENCHMARK_VERSION:
+        raise BenchmarkError(f"{info_path}: benchmark version {version}, this generator writes {BENCHMARK_VERSION}; "
+                             f"regenerate the benchmark first")
+    started = time.perf_counter()
+    splits = {name: load_split(data_dir, name, check=False) for name in ("train", "val_seen", "val_unseen", WITHHELD_SPLIT)}
+    avoid: dict[str, list] = {scene: [] for scene in train_scenes}
+    for name in ("train", "val_seen"):
+        for episode in splits[name].episodes:
+            if episode.scene_id in avoid and episode.goals:
+                avoid[episode.scene_id].append((list(episode.start_position), list(episode.goals[0].position)))
+    jobs = [(str(data_dir), seed, k, scene, paths_per_scene, avoid[scene]) for k, scene in enumerate(train_scenes)]
+    results = _per_scene(_augment_scene_star, jobs, workers, progress)
+    train = splits["train"]
+    every = [e for split in splits.values() for e in split.episodes]
+    new_episodes, new_gt, _ = _episodes(AUGMENTED_SPLIT, [(scene, records) for _, scene, records in results],
+                                        max(e.trajectory_id for e in every) + 1, with_goals=True,
+                                        first_episode_id=max(e.episode_id for e in every) + 1)
+    write_split(data_dir, AUGMENTED_SPLIT, train.episodes + new_episodes, r2r_vocab(),
+                {**train.ground_truth, **new_gt}, BENCHMARK_VERSION)
+    found = sum(len(records) for _, _, records in results)
+    summary = {"benchmark_version": BENCHMARK_VERSION, "seed": seed, "paths_per_scene": paths_per_scene,
+               "train_episodes": len(train.episodes), "new_paths": found, "new_episodes": len(new_episodes),
+               "episodes": len(train.episodes) + len(new_episodes),
+               "paths_short": paths_per_scene * len(train_scenes) - found, "seconds": time.perf_counter() - started}
+    write_json(data_dir / AUGMENTED_SPLIT / "augmentation.json", summary, indent=1)
     return summary

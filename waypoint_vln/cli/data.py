@@ -154,6 +154,27 @@ def register(app: typer.Typer) -> None:
             typer.echo(f"{split}: {info['episodes']} episodes, {info['paths']} paths, {len(info['scenes'])} scenes{short}")
         typer.echo(f"wrote {out} in {summary['seconds']:.1f} s")
 
+    @data_app.command("augment")
+    def augment(
+        data: Annotated[Path, typer.Option(help="A built-in benchmark directory (from `data generate`); the split is written into it.")],
+        paths_per_scene: Annotated[int, typer.Option(min=1, help="New paths per train scene (three episodes each).")] = 100,
+        seed: Annotated[int, typer.Option(min=0, help="Seed of the new paths (>= 0); the same seed gives the same split.")] = 0,
+        workers: Annotated[int, typer.Option(min=1, help="Worker processes (scenes are sampled in parallel).")] = 2,
+    ) -> None:
+        """Write DATA/train_aug: the train episodes plus new paths with instructions in the train houses (docs/data.md)."""
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        from waypoint_vln.builtin.benchmark import AUGMENTED_SPLIT, augment_benchmark
+
+        with Progress(TextColumn("train scenes"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn()) as bar:
+            task = bar.add_task("scenes", total=None)
+            summary = augment_benchmark(data, paths_per_scene, seed, workers,
+                                        progress=lambda done, total: bar.update(task, completed=done, total=total))
+        short = f" (warning: {summary['paths_short']} paths short)" if summary["paths_short"] else ""
+        typer.echo(f"{AUGMENTED_SPLIT}: {summary['episodes']} episodes ({summary['train_episodes']} of train + "
+                   f"{summary['new_episodes']} new on {summary['new_paths']} paths){short}; wrote {data / AUGMENTED_SPLIT} "
+                   f"in {summary['seconds']:.1f} s")
+
     @data_app.command("check")
     def check(
         path: Annotated[Path, typer.Argument(help="A data directory (DIR/<split>/<split>.json.gz) or one split file.")],
