@@ -162,7 +162,13 @@ def register(app: typer.Typer) -> None:
         workers: Annotated[int, typer.Option(min=1, help="Worker processes (scenes are sampled in parallel).")] = 2,
     ) -> None:
         """Write DATA/train_aug: the train episodes plus new paths with instructions in the train houses (docs/data.md)."""
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+        )
 
         from waypoint_vln.builtin.benchmark import AUGMENTED_SPLIT, augment_benchmark
 
