@@ -39,7 +39,8 @@ def test_config_loads(path):
     cfg = load_config(ExperimentConfig, path)
     stem = path.stem.removeprefix("il-").removeprefix("ppo-")
     if stem != "demo":
-        assert variant_name(cfg.model) == stem
+        variant = variant_name(cfg.model)   # a recipe of a variant may add a suffix: il-wpn-dc-wide
+        assert stem == variant or stem.startswith(f"{variant}-")
         assert cfg.train.algorithm == ("il" if path.stem.startswith("il-") else "ppo")
         assert (cfg.name, cfg.out_dir) == (path.stem, f"runs/{path.stem}")
     if cfg.train.algorithm == "ppo":
