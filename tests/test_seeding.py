@@ -9,7 +9,7 @@ from waypoint_vln.seeding import DataStream, RunStream, TorchStream
 
 
 def test_stream_numbers_are_fixed():
-    assert {s.name: int(s) for s in DataStream} == {"HOUSE": 3, "SCENE_PATHS": 4}
+    assert {s.name: int(s) for s in DataStream} == {"HOUSE": 3, "SCENE_PATHS": 4, "AUGMENT_PATHS": 5}
     assert {s.name: int(s) for s in RunStream} == {
         "ENV": 1, "TORCH": 2, "RANDOM_AGENT_EPISODE": 3, "DAGGER_COINS": 5, "IL_ROUND_EPISODES": 7,
         "PRETRAIN_POSES": 11, "PROBE_POSES": 12}
