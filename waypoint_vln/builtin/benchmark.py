@@ -376,10 +376,6 @@ class _PathSampler:
         return records
 
 
-def _ends(records: list[PathRecord]) -> list[tuple[np.ndarray, np.ndarray]]:
-    return [(np.array(r.start), np.array(r.goal)) for r in records]
-
-
 def generate_scene(out_dir: str, seed: int, k: int, counts: dict[str, int],
                    storeys: int) -> tuple[int, str, dict[str, list[PathRecord]]]:
     """Build scene k (a house of `storeys` storeys), save it under `out_dir/scenes`, and sample
@@ -401,7 +397,7 @@ def generate_scene(out_dir: str, seed: int, k: int, counts: dict[str, int],
     taken: list[tuple[np.ndarray, np.ndarray]] = []
     for split, wanted in counts.items():
         out[split] = sampler.sample(wanted, rng, taken if split == "val_seen" else [])
-        taken.extend(_ends(out[split]))
+        taken.extend((np.array(r.start), np.array(r.goal)) for r in out[split])
     return k, scene_id, out
 
 

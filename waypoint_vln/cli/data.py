@@ -9,6 +9,7 @@ Jensen-Shannon divergence to the reference split).
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -121,6 +122,17 @@ def _load_stats(name: str, path: Path, reference=None) -> dict:
     return split_statistics(episodes, vocab, ground_truth, reference)
 
 
+@contextmanager
+def scene_progress(label: str):
+    """A progress bar over the scenes of a generation job: yields the `progress(done, total)`
+    callback that `generate_benchmark` / `augment_benchmark` call after every scene."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn()) as bar:
+        task = bar.add_task(label, total=None)
+        yield lambda done, total: bar.update(task, completed=done, total=total)
+
+
 def register(app: typer.Typer) -> None:
     """Attach this module's commands to the main app."""
     data_app = typer.Typer(help="Episodes: generate the built-in benchmark, check and summarise VLN-CE split files.",
@@ -134,21 +146,12 @@ def register(app: typer.Typer) -> None:
         workers: Annotated[int, typer.Option(min=1, help="Worker processes (scenes are generated in parallel).")] = 2,
     ) -> None:
         """Generate the built-in benchmark on procedural houses into OUT."""
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-        )
-
         from waypoint_vln.builtin.benchmark import PROFILES, generate_benchmark
 
         if profile not in PROFILES:
             raise typer.BadParameter(f"unknown profile {profile!r}; choose one of {sorted(PROFILES)}")
-        with Progress(TextColumn("scenes"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn()) as bar:
-            task = bar.add_task("scenes", total=PROFILES[profile].scene_count)
-            summary = generate_benchmark(out, profile, seed, workers, progress=lambda done, total: bar.update(task, completed=done))
+        with scene_progress("scenes") as progress:
+            summary = generate_benchmark(out, profile, seed, workers, progress=progress)
         for split, info in summary["splits"].items():
             short = f" (warning: {info['paths_short']} paths short of the profile)" if info["paths_short"] else ""
             typer.echo(f"{split}: {info['episodes']} episodes, {info['paths']} paths, {len(info['scenes'])} scenes{short}")
@@ -162,20 +165,10 @@ def register(app: typer.Typer) -> None:
         workers: Annotated[int, typer.Option(min=1, help="Worker processes (scenes are sampled in parallel).")] = 2,
     ) -> None:
         """Write DATA/train_aug: the train episodes plus new paths with instructions in the train houses (docs/data.md)."""
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeElapsedColumn,
-        )
-
         from waypoint_vln.builtin.benchmark import AUGMENTED_SPLIT, augment_benchmark
 
-        with Progress(TextColumn("train scenes"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn()) as bar:
-            task = bar.add_task("scenes", total=None)
-            summary = augment_benchmark(data, paths_per_scene, seed, workers,
-                                        progress=lambda done, total: bar.update(task, completed=done, total=total))
+        with scene_progress("train scenes") as progress:
+            summary = augment_benchmark(data, paths_per_scene, seed, workers, progress=progress)
         short = f" (warning: {summary['paths_short']} paths short)" if summary["paths_short"] else ""
         typer.echo(f"{AUGMENTED_SPLIT}: {summary['episodes']} episodes ({summary['train_episodes']} of train + "
                    f"{summary['new_episodes']} new on {summary['new_paths']} paths){short}; wrote {data / AUGMENTED_SPLIT} "
