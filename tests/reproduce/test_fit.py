@@ -54,11 +54,24 @@ def test_the_fit_section_loads_and_names_its_agent_entry(tmp_path):
     ({"split": "test"}, "fit.split"), ({"split": "nowhere"}, "fit.split"), ({"variant": "wpn-xx"}, "fit.variant"),
     ({"episodes": 0}, "fit.episodes"), ({"episodes": -3}, "fit.episodes"), ({"episodes": "many"}, "fit.episodes"),
     ({"seed": 7}, "fit:"), ({"navigator": "dn"}, "fit:"), ({"decision_split": "test"}, "fit.decision_split"),
-    ({"decision_episodes": -1}, "fit.decision_episodes"),
+    ({"decision_episodes": -1}, "fit.decision_episodes"), ({"recipe": "il-wpn-dc-wide"}, "fit:"),
 ])
 def test_a_bad_fit_section_is_a_config_error_naming_the_field(tmp_path, change, field):
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         manifest_with(tmp_path, {**FIT, **change})
+
+
+def test_fit_and_ablations_name_the_entry_of_their_recipe(tmp_path):
+    wide = {**AGENT, "checkpoint": "pkg:agents/wpn-dc-wide.pt", "recipe": "il-wpn-dc-wide"}
+    manifest = manifest_with(tmp_path, {**FIT, "recipe": "il-wpn-dc-wide"}, agents=(AGENT, wide))
+    assert manifest.fit_entry() == manifest.agents[1] and manifest.ablated_entry() == manifest.agents[0]
+    assert manifest.agents[1].key == "wpn-dc-il-wpn-dc-wide-cn-seed0"
+
+
+@pytest.mark.parametrize("recipe", ["Wide", "il wide", "-wide", "wide/../x"])
+def test_a_recipe_that_is_no_config_name_is_refused(tmp_path, recipe):
+    with pytest.raises(ConfigError, match=r"agents\[1\]: recipe"):
+        manifest_with(tmp_path, None, agents=(AGENT, {**AGENT, "recipe": recipe}))
 
 
 def episodes_of(scene_sizes: dict[str, int], interleave: bool = False) -> list:

@@ -163,3 +163,32 @@ def test_ppo_agent_beside_a_shipped_il_agent():
     section = page.split("## What PPO fine-tuning adds over IL")[1]
     assert "| WPN D/C + CN, seed 0 | val_unseen | IL -> PPO | 30.0 -> 20.0 (-10.0) | 25.0 -> 18.0 (-7.0) |" in section
     assert "| WPN D/C | 10.00 | 3.00 | 40.0 | 30.0 | 25.0 |" in page         # Table 1 keeps the shipped IL agent
+
+
+def test_an_agent_of_another_recipe_is_no_table_row_but_has_its_section_seeds_and_ablations():
+    tables_agent = entry("wpn-dc")
+    wide = [AgentEntry("wpn-dc", f"pkg:agents/wpn-dc-wide{s}.pt", "cn", seed, recipe="il-wpn-dc-wide")
+            for seed, s in ((0, ""), (1, "-seed1"))]
+    numbers = {tables_agent: measured(sr=0.27, spl=0.20), wide[0]: measured(sr=0.33, spl=0.26), wide[1]: measured(sr=0.27, spl=0.24)}
+    manifest, outcomes = build(numbers)
+    manifest = Manifest(data="data/x", splits=SPLITS, agents=manifest.agents,
+                        ablations=Ablations(recipe="il-wpn-dc-wide", instructions=["padding"]))
+    outcomes[(wide[0].key, "val_unseen", "padding")] = measured(sr=0.11)
+    assert wide[0].key == "wpn-dc-il-wpn-dc-wide-cn-seed0" and tables_agent.key == "wpn-dc-cn-seed0"
+    page = render_results(manifest, outcomes, NO_PAPER, CONTEXT)
+    table1 = page.split("## Table 1")[1].split("## Table 2")[0]
+    assert "| WPN D/C | 10.00 | 3.00 | 37.0 | 27.0 | 20.0 |" in table1 and "33.0" not in table1
+    recipes = page.split("## Training recipes")[1].split("## Seed spread")[0]
+    assert "| WPN D/C + CN, as in the tables, seed 0 | 10.00 | 3.00 | 37.0 | 27.0 | 20.0 |" in recipes
+    assert "| WPN D/C + CN, il-wpn-dc-wide, seed 0 | 10.00 | 3.00 | 43.0 | 33.0 | 26.0 |" in recipes
+    assert "| WPN D/C + CN, il-wpn-dc-wide, seed 1 | 10.00 | 3.00 | 37.0 | 27.0 | 24.0 |" in recipes
+    assert ("| WPN D/C (il-wpn-dc-wide) + CN | val_unseen | seed 0: SR 33.0%, SPL 26.0%; seed 1: SR 27.0%, SPL 24.0% "
+            "| 6.0 | 2.0 |") in page
+    ablations = page.split("## Instruction ablations of WPN D/C (il-wpn-dc-wide) + CN")[1]
+    assert "| val_unseen | given | 33.0 |" in ablations and "| val_unseen | padding | 11.0 |" in ablations
+    assert "| 0.33 | yes |" in ablations
+
+
+def test_a_page_without_recipes_has_no_recipes_section():
+    manifest, outcomes = build(paper_like())
+    assert "## Training recipes" not in render_results(manifest, outcomes, NO_PAPER, CONTEXT)

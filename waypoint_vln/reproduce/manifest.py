@@ -11,16 +11,19 @@ robot: locobot-movebase        # motion model of EET / SCT
 rrt_iterations: 1500           # RRT* iterations per episode (T, SCT)
 agents:                        # one entry per trained agent and navigator
   - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc.pt, navigator: cn, seed: 0}
+  - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc-wide.pt, navigator: cn, seed: 0, recipe: il-wpn-dc-wide}
 ablations:                     # instruction ablations of one agent (eval/ablation.py)
   variant: wpn-dc
   navigator: cn
   seed: 0
+  recipe: il-wpn-dc-wide       # optional: the entry with this recipe
   splits: [val_unseen]
   instructions: [padding, other-path]
 fit:                           # optional: does the agent fit its training data? (tables.fit_section)
   variant: wpn-dc
   navigator: cn
   seed: 0
+  recipe: il-wpn-dc-wide
   split: train
   episodes: 600
   decision_split: val_unseen   # its choices on the expert's trajectories (train.decisions)
@@ -34,11 +37,15 @@ checkpoint must record (two entries that differ only in seed give the seed sprea
 (optional, `il` / `ppo`) the trainer it must record: an entry with a trainer beside the same
 agent without one gives the IL / PPO comparison (the entry without a trainer counts as the
 trainer its checkpoint records: the IL agent before its PPO fine-tuning, or the PPO agent beside
-a shipped IL one). The tables show, for each variant and navigator, the first entry listed
-without a trainer.
+a shipped IL one). `recipe` (optional) names the training recipe (a config name, e.g.
+`il-wpn-dc-wide`) of an agent trained otherwise than the tables' agents: Tables 1-3 compare the
+action spaces trained one way, so they show, for each variant and navigator, the first entry
+listed without a trainer and without a recipe; an entry with a recipe is a row of the recipes
+section beside that table agent (`tables.recipes_section`), of the seed spread (grouped by
+recipe) and may be the agent of the ablations and the fit check.
 
-`ablations` and `fit` name an agent entry by variant, navigator and seed: the first one listed
-with those and no trainer (`Manifest.agent_entry`). `fit` evaluates it on `episodes` episodes of
+`ablations` and `fit` name an agent entry by variant, navigator, seed and recipe (empty: none):
+the first one listed with those and no trainer (`Manifest.agent_entry`). `fit` evaluates it on `episodes` episodes of
 `split` (`train`, `val_seen` or `val_unseen`: a split with goals) spread over the split's scenes
 (`data.episodes.spread_sample`: deterministic, no seed), without T / SCT, for the page's
 section on what limits the agent; without `fit` there is no such section. A waypoint agent's
@@ -49,6 +56,7 @@ episodes of `decision_split` spread over its scenes.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,6 +75,8 @@ WAYPOINT_NAVIGATORS = ("cn", "dn")
 LOW_LEVEL_NAVIGATOR = "lowlevel"
 TRAINERS = ("", "il", "ppo")
 """`AgentEntry.trainer` values ('' = any)."""
+RECIPE_PATTERN = re.compile(r"[a-z0-9][a-z0-9-]*")
+"""What `AgentEntry.recipe` may be (it is part of the entry's folder name)."""
 FIT_SPLITS = ("train", "val_seen", "val_unseen")
 """Splits `fit` may sample: those with goals (the test split has none to score)."""
 
@@ -86,11 +96,16 @@ class AgentEntry:
     trainer: str = ""
     """The trainer the checkpoint must record (`il` or `ppo`); empty: any. An entry with a trainer
     beside one without is the other training stage of the same agent (the IL / PPO comparison)."""
+    recipe: str = ""
+    """The training recipe (a config name such as `il-wpn-dc-wide`) when the agent was trained
+    otherwise than the tables' agents; empty: the tables' recipe (module docstring)."""
 
     @property
     def key(self) -> str:
-        """Folder name of the entry's evaluations: `<variant>-<navigator>-seed<seed>[-<trainer>]`."""
-        return f"{self.variant}-{self.navigator}-seed{self.seed}" + (f"-{self.trainer}" if self.trainer else "")
+        """Folder name of the entry's evaluations:
+        `<variant>[-<recipe>]-<navigator>-seed<seed>[-<trainer>]`."""
+        recipe = f"-{self.recipe}" if self.recipe else ""
+        return f"{self.variant}{recipe}-{self.navigator}-seed{self.seed}" + (f"-{self.trainer}" if self.trainer else "")
 
     def validate(self, where: str) -> None:
         if self.variant not in VARIANT_NAMES:
@@ -102,6 +117,8 @@ class AgentEntry:
             raise ConfigError(f"{where}: navigator {self.navigator!r}: variant {self.variant} takes {' or '.join(allowed)}")
         if self.trainer not in TRAINERS:
             raise ConfigError(f"{where}: trainer {self.trainer!r}: expected il, ppo or none")
+        if self.recipe and not RECIPE_PATTERN.fullmatch(self.recipe):
+            raise ConfigError(f"{where}: recipe {self.recipe!r}: expected a config name of lower-case letters, digits and '-'")
 
 
 @dataclass(frozen=True)
@@ -111,6 +128,8 @@ class Ablations:
     variant: str = "wpn-dc"
     navigator: str = "cn"
     seed: int = 0
+    recipe: str = ""
+    """The entry's recipe (`AgentEntry.recipe`; empty: the tables' agent)."""
     splits: list[str] = field(default_factory=lambda: ["val_unseen"])
     instructions: list[str] = field(default_factory=lambda: ["padding", "other-path"])
     """Ablations (eval/ablation.py), `given` excluded (that is the agent's own row)."""
@@ -131,6 +150,8 @@ class Fit:
     variant: str = "wpn-dc"
     navigator: str = "cn"
     seed: int = 0
+    recipe: str = ""
+    """The entry's recipe (`AgentEntry.recipe`; empty: the tables' agent)."""
     split: str = "train"
     episodes: int = 600
     decision_split: str = "val_unseen"
@@ -197,27 +218,27 @@ class Manifest:
             raise ConfigError(f"ablations.instructions: {bad}: expected ablations among {', '.join(INSTRUCTIONS[1:])}")
         if self.ablations.instructions and self.ablated_entry() is None:
             raise ConfigError(f"ablations: no agent entry {self.ablations.variant} with navigator "
-                              f"{self.ablations.navigator} and seed {self.ablations.seed}")
+                              f"{self.ablations.navigator}, seed {self.ablations.seed} and recipe {self.ablations.recipe!r}")
         if self.fit is not None:
             self.fit.validate()
             if self.fit_entry() is None:
-                raise ConfigError(f"fit: no agent entry {self.fit.variant} with navigator {self.fit.navigator} "
-                                  f"and seed {self.fit.seed} (and no trainer)")
+                raise ConfigError(f"fit: no agent entry {self.fit.variant} with navigator {self.fit.navigator}, "
+                                  f"seed {self.fit.seed} and recipe {self.fit.recipe!r} (and no trainer)")
 
-    def agent_entry(self, variant: str, navigator: str, seed: int) -> AgentEntry | None:
-        """The first agent entry with this variant, navigator and seed and no trainer, or None."""
-        return next((e for e in self.agents if (e.variant, e.navigator, e.seed) == (variant, navigator, seed)
-                     and not e.trainer), None)
+    def agent_entry(self, variant: str, navigator: str, seed: int, recipe: str = "") -> AgentEntry | None:
+        """The first agent entry with this variant, navigator, seed and recipe and no trainer, or None."""
+        wanted = (variant, navigator, seed, recipe)
+        return next((e for e in self.agents if (e.variant, e.navigator, e.seed, e.recipe) == wanted and not e.trainer), None)
 
     def ablated_entry(self) -> AgentEntry | None:
         """The agent entry the ablations run on (None when the manifest has none such)."""
         a = self.ablations
-        return self.agent_entry(a.variant, a.navigator, a.seed)
+        return self.agent_entry(a.variant, a.navigator, a.seed, a.recipe)
 
     def fit_entry(self) -> AgentEntry | None:
         """The agent entry of the fit check (None without `fit` or such an entry)."""
         f = self.fit
-        return None if f is None else self.agent_entry(f.variant, f.navigator, f.seed)
+        return None if f is None else self.agent_entry(f.variant, f.navigator, f.seed, f.recipe)
 
 
 def load_manifest(name_or_path: str | Path) -> Manifest:

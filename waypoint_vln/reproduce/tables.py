@@ -3,10 +3,10 @@
 `render_results(manifest, outcomes, paper, context)` writes the page: Table 1 (the six action
 spaces, continuous navigator), Table 2 (WPN D/C and C/C with both navigators), Table 3 (the
 waypoint agents beside the low-level baseline), the paper's findings each checked against our
-numbers (`findings`), the seed spread, the IL / PPO comparison, the instruction ablations and
+numbers (`findings`), the agents of other training recipes (`recipes_section`), the seed spread, the IL / PPO comparison, the instruction ablations and
 what limits the manifest's `fit` agent (`fit_section`: a training-split sample beside its
 validation rows, the failure breakdown of each, a verdict). Every table row is one
-manifest entry (`Numbers.entry`: the first one listed for its variant and navigator); an entry without numbers
+manifest entry (`Numbers.entry`: the first one listed for its variant and navigator without a recipe); an entry without numbers
 shows its status ("not trained", "not evaluated", "evaluation failed"); the page ends with the
 reason of each.
 """
@@ -94,9 +94,10 @@ class Numbers:
         self.manifest, self.outcomes = manifest, outcomes
 
     def entry(self, variant: str, navigator: str) -> AgentEntry | None:
-        """The table entry of a variant and navigator: the first one the manifest lists without a
+        """The table entry of a variant and navigator: among the entries without a `recipe` (the
+        tables compare action spaces trained one way), the first one the manifest lists without a
         `trainer` (the agent as shipped), else the first one."""
-        entries = [e for e in self.manifest.agents if (e.variant, e.navigator) == (variant, navigator)]
+        entries = [e for e in self.manifest.agents if (e.variant, e.navigator, e.recipe) == (variant, navigator, "")]
         return next((e for e in entries if not e.trainer), entries[0] if entries else None)
 
     def outcome(self, entry: AgentEntry, split: str, instruction: str = GIVEN) -> Outcome | None:
@@ -112,6 +113,12 @@ class Numbers:
         found = [(v, self.value(v, "cn", split, key)) for v in variants]
         found = [(v, x) for v, x in found if x is not None]
         return (math.fsum(x for _, x in found) / len(found), [v for v, _ in found]) if found else (None, [])
+
+
+def entry_label(entry: AgentEntry) -> str:
+    """`WPN D/C + CN`, with the recipe when the entry names one: `WPN D/C (il-wpn-dc-wide) + CN`."""
+    recipe = f" ({entry.recipe})" if entry.recipe else ""
+    return f"{LABELS[entry.variant]}{recipe} + {NAVIGATOR_LABELS[entry.navigator]}"
 
 
 def metric(outcome: Measured, key: str) -> float | None:
@@ -328,19 +335,40 @@ def findings_section(numbers: Numbers, split: str) -> list[str]:
 # ---------------------------------------------------------------- seeds and ablations
 
 
+def recipes_section(numbers: Numbers, splits: list[str]) -> list[str]:
+    """The agents trained by another recipe (entries with a `recipe`, without a trainer) beside
+    the tables' agents of the same variant and navigator (every seed listed without a recipe or
+    a trainer). Empty when no entry names a recipe."""
+    agents = numbers.manifest.agents
+    pairs = list(dict.fromkeys((e.variant, e.navigator) for e in agents if e.recipe and not e.trainer))
+    if not pairs:
+        return []
+    rows = []
+    for variant, navigator in pairs:
+        same = [e for e in agents if (e.variant, e.navigator) == (variant, navigator) and not e.trainer]
+        rows += [(f"{LABELS[variant]} + {NAVIGATOR_LABELS[navigator]}, {e.recipe or 'as in the tables'}, seed {e.seed}", e)
+                 for e in sorted(same, key=lambda e: bool(e.recipe))]
+    lines = ["## Training recipes", "",
+             ("Agents of the same action space trained by another recipe (the config named in each row, "
+              "docs/training.md) beside the agents of the tables, same evaluation and episodes."), ""]
+    for split in splits:
+        lines += [f"**{split}**", "", *_metric_table(numbers, rows, split, COLUMNS), ""]
+    return lines
+
+
 def seeds_section(numbers: Numbers, splits: list[str]) -> list[str]:
-    groups: dict[tuple[str, str, str], list[AgentEntry]] = {}
+    groups: dict[tuple[str, str, str, str], list[AgentEntry]] = {}
     for entry in numbers.manifest.agents:
-        groups.setdefault((entry.variant, entry.navigator, entry.trainer), []).append(entry)
+        groups.setdefault((entry.variant, entry.recipe, entry.navigator, entry.trainer), []).append(entry)
     lines = ["## Seed spread", ""]
     rows = []
-    for (variant, navigator, _), entries in groups.items():
+    for entries in groups.values():
         if len(entries) < 2:
             continue
         for split in splits:
             measured = [(e.seed, numbers.outcome(e, split)) for e in entries]
             measured = [(s, o) for s, o in measured if isinstance(o, Measured)]
-            label = f"{LABELS[variant]} + {NAVIGATOR_LABELS[navigator]}"
+            label = entry_label(entries[0])
             if len(measured) < 2:
                 missing = ", ".join(str(e.seed) for e in entries if not isinstance(numbers.outcome(e, split), Measured))
                 rows.append(f"| {label} | {split} | seeds without numbers: {missing} | - | - |")
@@ -365,13 +393,13 @@ def stages_section(numbers: Numbers, splits: list[str]) -> list[str]:
     one it names or, without one, the one its checkpoint records (so the shipped agent is either
     side, whichever trainer wrote it)."""
     rows = []
-    groups: dict[tuple[str, str, int], list[AgentEntry]] = {}
+    groups: dict[tuple[str, str, str, int], list[AgentEntry]] = {}
     for entry in numbers.manifest.agents:
-        groups.setdefault((entry.variant, entry.navigator, entry.seed), []).append(entry)
-    for (variant, navigator, seed), entries in groups.items():
+        groups.setdefault((entry.variant, entry.recipe, entry.navigator, entry.seed), []).append(entry)
+    for entries in groups.values():
         if not any(e.trainer for e in entries):
             continue
-        label = f"{LABELS[variant]} + {NAVIGATOR_LABELS[navigator]}, seed {seed}"
+        label = f"{entry_label(entries[0])}, seed {entries[0].seed}"
         for split in splits:
             by_trainer: dict[str, Measured] = {}
             for entry in entries:
@@ -403,7 +431,7 @@ def ablations_section(numbers: Numbers) -> list[str]:
     entry = manifest.ablated_entry()
     if entry is None or not manifest.ablations.instructions:
         return []
-    label = f"{LABELS[entry.variant]} + {NAVIGATOR_LABELS[entry.navigator]}"
+    label = entry_label(entry)
     lines = [f"## Instruction ablations of {label}", "",
              ("The same agent given its episode's instruction, every token replaced by padding, or the "
              "instruction of another path in the same scene (`waypoint-vln eval --instruction padding|other-path`, "
@@ -477,12 +505,12 @@ def fit_section(numbers: Numbers, max_episodes: int | None) -> list[str]:
     fit, entry = manifest.fit, manifest.fit_entry()
     if fit is None or entry is None:
         return []
-    label = f"{LABELS[entry.variant]} + {NAVIGATOR_LABELS[entry.navigator]}"
+    label = entry_label(entry)
     radius = f"{EvalConfig().success_distance:g} m"
     sample_label = f"{fit.split} sample"
     sample = numbers.outcome(entry, fit.run_name(max_episodes))
     lines = [f"## What limits {label}", "",
-             (f"The agent of the tables (`{entry.key}`) on a sample of {fit.sample_size(max_episodes)} episodes of its "
+             (f"The agent `{entry.key}` on a sample of {fit.sample_size(max_episodes)} episodes of its "
               f"{fit.split} split spread over all the split's scenes (`{fit.run_name(max_episodes)}`: the split grouped by "
               "scene, cut into equal stretches, the middle episode of each; `waypoint-vln eval --sample K`), beside its "
               "rows on the validation splits. The sample is of the whole split: a DAgger schedule that collects a "
@@ -596,6 +624,7 @@ def render_results(manifest: Manifest, outcomes: dict[tuple[str, str, str], Outc
     lines += table2(numbers, splits)
     lines += table3(numbers, paper, splits)
     lines += findings_section(numbers, "val_unseen" if "val_unseen" in splits else splits[-1])
+    lines += recipes_section(numbers, splits)
     lines += seeds_section(numbers, splits)
     lines += stages_section(numbers, splits)
     lines += ablations_section(numbers)
