@@ -89,7 +89,7 @@ def test_shards_round_trip_and_pad_into_time_major_batches(tmp_path):
         r = _fake_result(steps, eid)
         r.payload = [(_compact(o), lab) for o, lab in r.payload]
         paths.append(write_shard(tmp_path / f"{eid}.shard", r, np.arange(200), beta=1.0))
-    obs, masks, valid, labels = load_sequences(paths)
+    obs, masks, valid, labels, _ = load_sequences(paths)
     assert masks.shape == (3, 2) and masks[0].eq(0).all() and masks[1:].eq(1).all()
     assert valid.tolist() == [[True, True], [True, False], [True, False]]
     assert obs["rgb"].dtype == torch.uint8 and obs["rgb"].shape == (3, 2, 12, 4, 4, 3)
@@ -121,8 +121,8 @@ def test_shards_of_the_earlier_torch_format_still_load_and_garbage_is_refused(tm
     for a, b in zip(new, old, strict=True):
         if isinstance(a, dict):
             assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
-        elif torch.is_tensor(a):
-            assert torch.equal(a, b)
+        elif torch.is_tensor(a) or a is None:
+            assert a is b is None or torch.equal(a, b)
         else:
             assert all(torch.equal(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
     (tmp_path / "bad.shard").write_bytes(b"WVLN-IL\x02" + bytes(3))

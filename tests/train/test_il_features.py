@@ -37,7 +37,7 @@ def test_stored_features_give_the_loss_of_encoded_frames(tiny_data, tmp_path):
     shard = read_shard(feat_paths[0])
     assert "rgb" not in shard and shard["rgb_features"].dtype == torch.float16
     assert "rgb_features" not in read_shard(frame_paths[0])
-    obs, _, valid, _ = load_sequences(feat_paths, feats.stored_encoder())
+    obs, _, valid, _, _ = load_sequences(feat_paths, feats.stored_encoder())
     assert obs["rgb_features"].shape[:3] == (valid.shape[0], len(feat_paths), 12) and "rgb" not in obs
     a, b = frames.gradient_step(frame_paths), feats.gradient_step(feat_paths)
     # float16 storage of the maps is the only difference

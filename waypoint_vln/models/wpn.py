@@ -145,6 +145,14 @@ class ModelConfig:
     """Floor (degrees) added to the continuous offset sigma."""
     min_distance_sigma: float = 0.02
     """Floor (m) added to the continuous distance sigma."""
+    progress_monitor: bool = False
+    """`wpn` only: add a progress head (the self-monitoring agent of Ma et al., 2019) that predicts
+    the episode's progress, the fraction of the start's geodesic distance to the goal covered, in
+    [0, 1], from the action state and the position of the instruction attention along the
+    instruction (its centroid and spread as fractions of the instruction's length); imitation
+    learning fits it with weight `il.progress_weight`, which makes the attention move along the
+    instruction as the agent advances. The agent does not read it to act. False: no head (the
+    paper's model; checkpoints without the field load as False)."""
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> ModelConfig:
@@ -205,6 +213,8 @@ class ModelConfig:
             raise ModelConfigError(f"model.fixed_distance: must be > 0, got {self.fixed_distance}")
         if self.min_offset_sigma_deg <= 0 or self.min_distance_sigma <= 0:
             raise ModelConfigError("model.min_offset_sigma_deg / min_distance_sigma: sigma floors must be > 0")
+        if self.progress_monitor and self.architecture != "wpn":
+            raise ModelConfigError(f"model.progress_monitor: only the wpn architecture has a progress head, not {self.architecture}")
 
     def frozen_weights_problem(self) -> str | None:
         """Why training this config would learn through frozen random encoders (None when it would
@@ -227,6 +237,18 @@ class PolicyOutput(NamedTuple):
 
 OBS_KEYS = ("instruction", "angle_features", "prev_action", "prev_frame")
 FEATURE_KEYS = ("rgb_features", "depth_features")
+
+
+def attention_position(weights: Tensor, mask: Tensor) -> Tensor:
+    """Where attention `weights` [B, L] over the tokens `mask` [B, L] (True = a word) lie along
+    the instruction: [B, 2] = (centroid, spread) of the token positions 0 .. n - 1 scaled to
+    [0, 1] by the instruction's n words (a one-word instruction sits at 0)."""
+    positions = torch.arange(weights.shape[-1], device=weights.device, dtype=weights.dtype)
+    length = (mask.sum(-1, keepdim=True) - 1).clamp(min=1).to(weights.dtype)
+    scaled = positions / length
+    centroid = (weights * scaled).sum(-1, keepdim=True)
+    spread = ((weights * (scaled - centroid) ** 2).sum(-1, keepdim=True) + 1e-8).sqrt()
+    return torch.cat([centroid, spread], dim=-1)
 
 
 def batch_observations(observations: list[dict], device: torch.device | str = "cpu") -> dict[str, Tensor]:
@@ -417,6 +439,7 @@ class WaypointPolicy(PolicyBase):
             config.distance, head_in, squash="sigmoid", low=config.min_distance, high=config.max_distance,
             bins=config.distance_values, fixed=config.fixed_distance, min_sigma=config.min_distance_sigma)
         self.value_head = nn.Linear(h, 1)
+        self.progress_head = nn.Linear(h + 2, 1) if config.progress_monitor else None
 
     # ---- recurrent state -------------------------------------------------------------------
     @property
@@ -454,12 +477,16 @@ class WaypointPolicy(PolicyBase):
         return out
 
     # ---- forward -----------------------------------------------------------------------------
-    def forward_sequence(self, obs: dict[str, Tensor], rnn_states: Tensor, masks: Tensor) -> PolicyOutput:
+    def forward_sequence(self, obs: dict[str, Tensor], rnn_states: Tensor, masks: Tensor,
+                         progress: bool = False) -> PolicyOutput | tuple[PolicyOutput, Tensor]:
         """T steps for N envs (the batched update pass): obs tensors [T, N, ...], rnn_states
         [N, state_size] before step 0, masks [T, N]. Identical to T calls of `forward`.
 
         Returns (WaypointDistribution with batch [T * N] in time-major order, value [T, N],
-        rnn_states after the last step)."""
+        rnn_states after the last step); with `progress` (a policy with `model.progress_monitor`)
+        (that output, the progress head's predictions [T, N] in [0, 1])."""
+        if progress and self.progress_head is None:
+            raise ValueError("progress: this policy has no progress head (model.progress_monitor is false)")
         if masks.dim() != 2:
             raise ValueError(f"masks: expected [T, N], got {tuple(masks.shape)}")
         t_len, n = masks.shape
@@ -494,7 +521,7 @@ class WaypointPolicy(PolicyBase):
         # GRU runs over all T steps first, then the attentions for all T * N rows at once, then
         # the action GRU (`models.recurrent.masked_gru`).
         h_vis_all, h_vis = masked_gru(self.visual_gru, visual_inputs, h_vis, masks)  # [T*N, H]
-        s_hat, _ = self.instruction_attention(h_vis_all, instr, instr_mask)
+        s_hat, token_weights = self.instruction_attention(h_vis_all, instr, instr_mask)
         v_hat, _ = self.rgb_spatial_attention(s_hat, rgb_positions.flatten(0, 1))  # [T*N, 12, rgb_feature_size]
         d_hat, _ = self.depth_spatial_attention(s_hat, depth_positions.flatten(0, 1))
         frames_all = torch.cat([v_hat, d_hat, angles.flatten(0, 1)], dim=-1)  # I [T*N, 12, F]
@@ -507,7 +534,11 @@ class WaypointPolicy(PolicyBase):
         dist = WaypointDistribution(pano_logits, self.offset_head(head_in), self.distance_head(head_in))
         value = self.value_head(hidden).view(t_len, n)
         states = torch.cat([h_vis, h_a, pooled_rgb[-1].flatten(1), pooled_depth[-1].flatten(1)], dim=1)
-        return PolicyOutput(dist, value, states)
+        out = PolicyOutput(dist, value, states)
+        if not progress:
+            return out
+        where = attention_position(token_weights, instr_mask)
+        return out, torch.sigmoid(self.progress_head(torch.cat([hidden, where], dim=-1))).view(t_len, n)
 
     @torch.no_grad()
     def act(self, obs: dict[str, Tensor], rnn_states: Tensor, masks: Tensor, deterministic: bool = False,

@@ -152,6 +152,9 @@ class ILConfig:
     """Low-level policies (cma, seq2seq): weight of the inflection steps in the cross-entropy (an episode's
     first step and every step whose expert action differs from the previous step's; VLN-CE: 3.2;
     1 = unweighted; `train/il_lowlevel.py`)."""
+    progress_weight: float = 0.0
+    """Weight of the progress head's squared error in the loss (`train.il.progress_loss`; needs
+    `model.progress_monitor`); 0 = not trained (a head without weight stays at its initialisation)."""
     data_dir: str = ""
     """Where collected episodes are written (one .pt shard per episode); '' = <out_dir>/il_data."""
     store_features: bool = True
@@ -173,6 +176,8 @@ class ILConfig:
             raise ConfigError(f"il.beta={self.beta}: expected a probability in [0, 1]")
         if self.inflection_weight <= 0.0:
             raise ConfigError(f"il.inflection_weight={self.inflection_weight}: expected a weight > 0 (1 = unweighted)")
+        if self.progress_weight < 0.0:
+            raise ConfigError(f"il.progress_weight={self.progress_weight}: expected a weight >= 0 (0 = no progress loss)")
         if not 0.0 <= self.beta_decay <= 1.0:
             raise ConfigError(f"il.beta_decay={self.beta_decay}: expected a factor in [0, 1] (beta of round k = beta * beta_decay**k)")
 
@@ -233,6 +238,9 @@ class ExperimentConfig:
         if self.env.render_frames == "forward" and self.model.action_space != "lowlevel":
             raise ConfigError(f"env.render_frames=forward with model.architecture={self.model.architecture!r}: a waypoint "
                               f"policy reads all 12 frames; set env.render_frames=all")
+        if self.il.progress_weight > 0 and not self.model.progress_monitor:
+            raise ConfigError(f"il.progress_weight={self.il.progress_weight} needs a progress head: set "
+                              f"model.progress_monitor=true (or il.progress_weight=0)")
         if self.train.algorithm == "ppo" and self.model.action_space != "waypoint":
             raise ConfigError(f"train.algorithm=ppo with model.architecture={self.model.architecture!r}: the PPO trainer "
                               f"runs waypoint policies only; train this model with train.algorithm=il")

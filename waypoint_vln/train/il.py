@@ -25,7 +25,9 @@ Loss per step (valid steps of whole sequences run through the recurrent model, t
 previous actions being the executed ones): cross-entropy of the Pano label (12 frames + STOP,
 STOP weighted by il.stop_weight) + for non-STOP labels the negative log-likelihood of the label's
 offset and distance under the chosen frame's heads (cross-entropy for discrete heads, truncated
-Gaussian NLL for continuous ones, nothing for fixed heads). Each term is averaged over the whole
+Gaussian NLL for continuous ones, nothing for fixed heads), + with `il.progress_weight` w > 0 (a
+policy with `model.progress_monitor`) w times the squared error of the progress head against
+`episode_progress` (`progress_loss`). Each term is averaged over the whole
 batch. With `il.bptt_steps` = k > 0 the sequences run in chunks of k steps, the recurrent state
 carried across chunks but detached (truncated BPTT): the loss value is the same as unchunked,
 gradients stop at chunk boundaries, and k >= the longest sequence is the unchunked step exactly.
@@ -84,6 +86,10 @@ SHARD_ALIGNMENT = 64
 header is padded with spaces, each array with zero bytes)."""
 SHARD_SUFFIX = ".shard"
 """File name of a shard: `<episode_id>.shard`."""
+GOAL_DISTANCE_KEY = "goal_distance"
+"""A shard's array of each step's geodesic distance to the goal [T] (float32 metres; privileged,
+not an observation): the progress label's source (`episode_progress`). Shards written before it
+was stored lack it and train everything but the progress head."""
 TORCH_SHARD_FORMAT = "waypoint-vln-il-episode-1"
 """The earlier format (a `torch.save`d dict, `<episode_id>.pt`): still read, never written."""
 
@@ -226,13 +232,17 @@ def _compact(obs: dict, features: dict[str, np.ndarray] | None = None) -> dict:
 
 def write_shard(path: Path, result: EpisodeResult, instruction: np.ndarray, beta: float,
                 encoder: str | None = None, action_space: str = "waypoint") -> Path:
-    """One collected episode: stacked compact observations and labels (payload = (obs, label));
+    """One collected episode: stacked compact observations and labels (payload = (obs, label) or
+    (obs, label, geodesic distance to the goal in metres), the distances stored as
+    `GOAL_DISTANCE_KEY` when every step has one);
     `encoder`: the `encoder_fingerprint` of stored features (None when the shard stores frames);
     `action_space`: the labels' (`LABEL_FORMATS`: WaypointActions or low-level action ids)."""
     steps = [p[0] for p in result.payload]
     labels = LABEL_FORMATS[action_space].tensors([p[1] for p in result.payload])
     arrays = {"instruction": np.asarray(instruction), **{k: np.stack([s[k] for s in steps]) for k in steps[0]},
               **{f"labels/{k}": v.numpy() for k, v in labels.items()}}
+    if all(len(p) > 2 for p in result.payload):
+        arrays[GOAL_DISTANCE_KEY] = np.asarray([p[2] for p in result.payload], dtype=np.float32)
     table, blobs, offset = {}, [], 0
     for name, array in arrays.items():
         array = np.ascontiguousarray(array)
@@ -302,6 +312,18 @@ class SequenceBatch(NamedTuple):
     valid: torch.Tensor
     labels: Any
     """The labels of `LABEL_FORMATS[action space]` (`WaypointActionBatch` or `LowLevelLabels`)."""
+    progress: torch.Tensor | None = None
+    """[T, B] each step's `episode_progress` (None when a shard has no goal distances)."""
+
+
+def episode_progress(goal_distance: torch.Tensor) -> torch.Tensor:
+    """The progress label of each step of one episode from its geodesic distances to the goal
+    [T] (metres): the fraction of the first step's distance covered, 1 - d_t / d_0, clipped to
+    [0, 1] (1 at every step of an episode that starts at the goal)."""
+    start = goal_distance[0]
+    if not start > 0:
+        return torch.ones_like(goal_distance)
+    return (1.0 - goal_distance / start).clamp(0.0, 1.0)
 
 
 def shard_action_space(shard: dict) -> str:
@@ -338,6 +360,7 @@ def load_sequences(paths: list[Path], encoder: str | None = None, action_space: 
     }
     valid = torch.zeros(T, B, dtype=torch.bool)
     labels = {k: torch.empty((T, B), dtype=v.dtype) for k, v in shards[0]["labels"].items()}
+    progress = torch.zeros(T, B) if all(GOAL_DISTANCE_KEY in s for s in shards) else None
     for b, s in enumerate(shards):
         n = len(s["prev_frame"])
         for k in (*visual, "prev_action", "prev_frame"):
@@ -346,9 +369,11 @@ def load_sequences(paths: list[Path], encoder: str | None = None, action_space: 
         for k in labels:
             labels[k][:n, b] = s["labels"][k]
             labels[k][n:, b] = s["labels"][k][-1]
+        if progress is not None:
+            progress[:n, b] = episode_progress(s[GOAL_DISTANCE_KEY].float())
     masks = torch.ones(T, B)
     masks[0] = 0.0
-    return SequenceBatch(obs, masks, valid, LABEL_FORMATS[space].batch(labels))
+    return SequenceBatch(obs, masks, valid, LABEL_FORMATS[space].batch(labels), progress)
 
 
 # ---------------------------------------------------------------- loss
@@ -395,6 +420,12 @@ def il_loss(dist: WaypointDistribution, labels: WaypointActionBatch, valid: torc
     stats = {"loss/total": loss.item(), "loss/pano_ce": pano.item(), "loss/offset_nll": offset.item(),
              "loss/distance_nll": distance.item(), "il/pano_accuracy": accuracy.item()}
     return loss, stats
+
+
+def progress_loss(predicted: torch.Tensor, target: torch.Tensor, valid: torch.Tensor, count: torch.Tensor) -> torch.Tensor:
+    """The progress head's squared error summed over the valid steps ([T, B] each) / `count`
+    (the whole batch's valid steps, so that chunks add up as `il_loss`'s terms do)."""
+    return ((predicted - target) ** 2 * valid.float()).sum() / count
 
 
 class WaypointObjective:
@@ -450,7 +481,8 @@ class ExpertPolicyMixture:
     expert's label in the model's action space (`il_objective`) and keeps (compact observation, label) as the step's
     payload; the env executes the label with probability `beta`, else the policy's sampled action
     (`policy` None: always the label). With `features`, the step's frames are encoded once, the
-    payload keeps the feature maps and the policy acts on them."""
+    payload keeps the feature maps and the policy acts on them. The payload also keeps the
+    geodesic distance to the goal (metres, privileged) for the progress label."""
 
     def __init__(self, cfg: ExperimentConfig, policy: PolicyActor | None, beta: float, coins: np.random.Generator,
                  features: FrozenFeatures | None = None):
@@ -476,7 +508,7 @@ class ExpertPolicyMixture:
             label = self.objective.label(env)
             self.instructions[str(env.episode.episode_id)] = obs["instruction"]
             use_expert = proposal is None or self.coins.random() < self.beta
-            choices.append((label if use_expert else proposal, (_compact(obs, feats), label)))
+            choices.append((label if use_expert else proposal, (_compact(obs, feats), label, env.distance_to_goal())))
         return choices
 
 
@@ -640,19 +672,33 @@ class ILTrainer(Trainer):
     def update(self, batch: SequenceBatch) -> dict[str, float]:
         """One optimizer step on `batch`, in chunks of `il.bptt_steps` steps (whole sequences
         when 0; see the module docstring); returns the batch's loss stats."""
-        obs, masks, valid, labels = batch
+        obs, masks, valid, labels, progress = batch
         T, B = masks.shape
         obs, masks, valid = {k: v.to(self.device) for k, v in obs.items()}, masks.to(self.device), valid.to(self.device)
         labels = labels_to(labels, self.device)
         totals = self.objective.loss_totals(labels, valid)
+        progress_weight = self.cfg.il.progress_weight
+        if progress_weight > 0:
+            if progress is None:
+                raise DataFileError(f"{self.data_dir}: shards without goal distances (collected before they were "
+                                    "stored) cannot train il.progress_weight; delete the il data dir to recollect")
+            progress = progress.to(self.device)
         chunk = self.cfg.il.bptt_steps or T
         state = self.policy.initial_state(B, self.device)
         stats: dict[str, float] = {}
         self.optimizer.zero_grad()
         for start in range(0, T, chunk):
             steps, rows = slice(start, start + chunk), slice(start * B, (start + chunk) * B)
-            out = self.policy.forward_sequence({k: v[steps] for k, v in obs.items()}, state, masks[steps])
+            chunk_obs = {k: v[steps] for k, v in obs.items()}
+            if progress_weight > 0:
+                out, predicted = self.policy.forward_sequence(chunk_obs, state, masks[steps], progress=True)
+            else:
+                out = self.policy.forward_sequence(chunk_obs, state, masks[steps])
             loss, part = self.objective.loss(out.distribution, label_rows(labels, rows), valid[steps], totals)
+            if progress_weight > 0:
+                mse = progress_loss(predicted, progress[steps], valid[steps], totals.valid)
+                loss = loss + progress_weight * mse
+                part = {**part, "loss/progress_mse": mse.item()}
             loss.backward()
             state = out.rnn_states.detach()
             for key, value in part.items():
