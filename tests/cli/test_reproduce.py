@@ -206,8 +206,8 @@ def test_the_shipped_manifest_loads():
     manifest = load_manifest("reproduce")
     assert {e.variant for e in manifest.agents} == {"wpn-cc", "wpn-dc", "wpn-dd", "wpn-d-", "hpn-c", "hpn--", "cma", "seq2seq"}
     assert all(e.checkpoint.startswith("pkg:agents/") for e in manifest.agents)
-    assert manifest.ablated_entry().key == "wpn-dc-il-wpn-dc-wide-cn-seed0"
-    assert manifest.fit_entry().key == "wpn-dc-il-wpn-dc-wide-cn-seed0" and (manifest.fit.split, manifest.fit.episodes) == ("train", 600)
+    assert manifest.ablated_entry().key == "wpn-dc-cn-seed0"
+    assert manifest.fit_entry().key == "wpn-dc-cn-seed0" and (manifest.fit.split, manifest.fit.episodes) == ("train", 600)
 
 
 @pytest.fixture

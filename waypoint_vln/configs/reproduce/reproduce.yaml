@@ -19,10 +19,6 @@ agents:
   - {variant: hpn--, checkpoint: pkg:agents/hpn--.pt, navigator: cn, seed: 0}
   # seed spread: WPN D/C trained a second time with another seed
   - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc-seed1.pt, navigator: cn, seed: 1}
-  # Training recipes: WPN D/C by the wider DAgger schedule (configs/il-wpn-dc-wide.yaml), two seeds,
-  # beside the tables' agents; not rows of Tables 1-3 (those compare action spaces trained one way)
-  - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc-wide.pt, navigator: cn, seed: 0, recipe: il-wpn-dc-wide}
-  - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc-wide-seed1.pt, navigator: cn, seed: 1, recipe: il-wpn-dc-wide}
   # Table 2: the same WPN D/C and WPN C/C checkpoints with the discrete navigator
   - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc.pt, navigator: dn, seed: 0}
   - {variant: wpn-cc, checkpoint: pkg:agents/wpn-cc.pt, navigator: dn, seed: 0}
@@ -33,12 +29,10 @@ agents:
   # with them in "What PPO fine-tuning adds over IL" (the entries above stay the IL agents)
   - {variant: wpn-dc, checkpoint: pkg:agents/wpn-dc-ppo.pt, navigator: cn, seed: 0, trainer: ppo}
   - {variant: hpn-c, checkpoint: pkg:agents/hpn-c-ppo.pt, navigator: cn, seed: 0, trainer: ppo}
-# The targets' agent (the best WPN D/C measured): its instruction ablations and its fit check
 ablations:
   variant: wpn-dc
   navigator: cn
   seed: 0
-  recipe: il-wpn-dc-wide
   splits: [val_unseen]
   instructions: [padding, other-path]
 # What limits WPN D/C: the same agent on 600 train episodes spread over all train scenes (without
@@ -47,6 +41,5 @@ fit:
   variant: wpn-dc
   navigator: cn
   seed: 0
-  recipe: il-wpn-dc-wide
   split: train
   episodes: 600
