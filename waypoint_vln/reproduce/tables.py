@@ -3,12 +3,13 @@
 `render_results(manifest, outcomes, paper, context)` writes the page: Table 1 (the six action
 spaces, continuous navigator), Table 2 (WPN D/C and C/C with both navigators), Table 3 (the
 waypoint agents beside the low-level baseline), the paper's findings each checked against our
-numbers (`findings`), the agents of other training recipes (`recipes_section`), the seed spread, the IL / PPO comparison, the instruction ablations and
-what limits the manifest's `fit` agent (`fit_section`: a training-split sample beside its
-validation rows, the failure breakdown of each, a verdict). Every table row is one
-manifest entry (`Numbers.entry`: the first one listed for its variant and navigator without a recipe); an entry without numbers
-shows its status ("not trained", "not evaluated", "evaluation failed"); the page ends with the
-reason of each.
+numbers (`findings`), the agents of other training recipes (`recipes_section`), the seed
+spread, the IL / PPO comparison, the instruction ablations and what limits the manifest's `fit`
+agent (`fit_section`: a training-split sample beside its validation rows, the failure breakdown
+of each, a verdict). Every table row is one manifest entry (`Numbers.entry`: the first one
+listed for its variant and navigator without a recipe); an entry without numbers shows its
+status ("not trained", "not evaluated", "evaluation failed"); the page ends with the reason of
+each.
 """
 
 from __future__ import annotations
